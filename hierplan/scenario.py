@@ -1,0 +1,568 @@
+"""Scenario files: typed, frozen dataclasses, YAML loading and validation.
+
+A scenario describes one planning problem (paper section IV, "Formally, we are given ..."): a
+convex object, fixed convex obstacles, a robot of point fingers with friction and a force limit,
+and statically stable start and goal poses. ``docs/scenarios.md`` documents every key.
+
+Loading never raises anything but :class:`ScenarioError` for bad input; the error lists every
+problem found, each naming the file and the field.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from hierplan.contacts import ContactState, PrincipalContact
+from hierplan.geometry import ConvexPolygon, Feature, Pose, polygon_validity_reason
+
+NAME_PATTERN = re.compile(r"^[a-z0-9_-]+$")
+OBSTACLE_NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One thing wrong with a scenario file.
+
+    Attributes:
+        file: the scenario file (or ``<string>``).
+        field: dotted path of the offending field, e.g. ``obstacles[1].friction``.
+        message: what is wrong, in words a user can act on.
+    """
+
+    file: str
+    field: str
+    message: str
+
+    def __str__(self) -> str:
+        where = f"{self.file}: {self.field}" if self.field else self.file
+        return f"{where}: {self.message}"
+
+
+class ScenarioError(ValueError):
+    """A scenario file is malformed; ``problems`` lists every fault found."""
+
+    def __init__(self, problems: list[Problem]) -> None:
+        self.problems = list(problems)
+        super().__init__("\n".join(str(p) for p in self.problems))
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """The manipulated object.
+
+    Attributes:
+        polygon: convex, counter-clockwise, in the object frame; the origin is the centre of mass.
+        mass: kilograms.
+    """
+
+    polygon: ConvexPolygon
+    mass: float
+
+    @cached_property
+    def inertia(self) -> float:
+        """Moment of inertia (kg m^2) about the centre of mass, as a uniform lamina."""
+        return self.polygon.polar_moment_about_origin(self.mass)
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A fixed convex polygon in the world.
+
+    Attributes:
+        name: unique name, used in contact states.
+        polygon: world-frame vertices, counter-clockwise.
+        friction: Coulomb coefficient between the object and this obstacle.
+    """
+
+    name: str
+    polygon: ConvexPolygon
+    friction: float
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """The robot: point fingers with friction.
+
+    Attributes:
+        fingers: number of point contacts.
+        friction: finger-object Coulomb coefficient.
+        max_force: largest force magnitude (N) one finger may apply.
+    """
+
+    fingers: int = 2
+    friction: float = 0.8
+    max_force: float = 20.0
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Planner settings; every field has a default.
+
+    Attributes:
+        poses_per_state: object poses sampled per contact state (paper IV-B, Table I(a)).
+        surface_discretization: robot contact points on the object boundary (IV-C, Table I(b)).
+        random_seed: seed of every random generator; the same seed gives the same plan.
+        time_limit_s: wall-clock budget of a whole planning run.
+        contact_tolerance: distance (m) within which features count as touching.
+        prehensile: whether grasped moves in the free contact state are allowed.
+    """
+
+    poses_per_state: int = 5
+    surface_discretization: int = 12
+    random_seed: int = 0
+    time_limit_s: float = 600.0
+    contact_tolerance: float = 1e-3
+    prehensile: bool = True
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole planning problem.
+
+    Attributes:
+        name: ``[a-z0-9_-]+``.
+        description: free text.
+        gravity: m/s^2 along -y.
+        object: the manipulated object.
+        obstacles: fixed obstacles (a non-convex fixture is several convex ones).
+        robot: the fingers.
+        start: start pose ``[x, y, theta]`` of the object in the world.
+        goal: goal pose.
+        seeds: user-given most-constrained contact states (paper IV-A); may be empty.
+        planner: planner settings.
+        source: the file it was loaded from, for messages.
+    """
+
+    name: str
+    object: ObjectSpec
+    obstacles: tuple[Obstacle, ...]
+    robot: RobotSpec
+    start: tuple[float, float, float]
+    goal: tuple[float, float, float]
+    description: str = ""
+    gravity: float = 9.81
+    seeds: tuple[ContactState, ...] = ()
+    planner: PlannerParams = field(default_factory=PlannerParams)
+    source: str = "<string>"
+
+    def obstacle(self, name: str) -> Obstacle:
+        """The obstacle called ``name``; ``KeyError`` if there is none."""
+        for o in self.obstacles:
+            if o.name == name:
+                return o
+        raise KeyError(name)
+
+    @cached_property
+    def obstacle_polygons(self) -> dict[str, ConvexPolygon]:
+        return {o.name: o.polygon for o in self.obstacles}
+
+    @cached_property
+    def friction(self) -> dict[str, float]:
+        """Object-obstacle friction by obstacle name."""
+        return {o.name: o.friction for o in self.obstacles}
+
+    @property
+    def X_WO_start(self) -> Pose:
+        return np.array(self.start, dtype=float)
+
+    @property
+    def X_WO_goal(self) -> Pose:
+        return np.array(self.goal, dtype=float)
+
+    def with_planner(self, **overrides: Any) -> Scenario:
+        """A copy with some planner fields replaced (``None`` values are ignored)."""
+        kept = {k: v for k, v in overrides.items() if v is not None}
+        return replace(self, planner=replace(self.planner, **kept))
+
+
+# --------------------------------------------------------------------------- loading
+
+_TOP_KEYS = {
+    "name": True,
+    "description": False,
+    "gravity": False,
+    "object": True,
+    "obstacles": True,
+    "robot": True,
+    "start": True,
+    "goal": True,
+    "seeds": False,
+    "planner": False,
+}
+_OBJECT_KEYS = {"vertices": True, "mass": True}
+_OBSTACLE_KEYS = {"name": True, "vertices": True, "friction": True}
+_ROBOT_KEYS = {"fingers": True, "friction": True, "max_force": True}
+_PC_KEYS = {"obstacle": True, "object": True, "fixed": True}
+# key: (type, lower bound, lower inclusive, upper bound)
+_PLANNER_RANGES: dict[str, tuple[type, float, bool, float]] = {
+    "poses_per_state": (int, 1, True, 1000),
+    "surface_discretization": (int, 3, True, 1000),
+    "random_seed": (int, 0, True, 2**32 - 1),
+    "time_limit_s": (float, 0.0, False, 1e6),
+    "contact_tolerance": (float, 0.0, False, 0.05),
+}
+
+
+class _Checker:
+    """Collects problems while reading a parsed YAML document."""
+
+    def __init__(self, file: str) -> None:
+        self.file = file
+        self.problems: list[Problem] = []
+
+    def add(self, where: str, message: str) -> None:
+        self.problems.append(Problem(self.file, where, message))
+
+    def mapping(self, value: Any, where: str, keys: dict[str, bool]) -> dict | None:
+        if not isinstance(value, dict):
+            self.add(where, f"must be a mapping with keys {sorted(keys)}, got {_kind(value)}")
+            return None
+        ok = True
+        for k in value:
+            if k not in keys:
+                near = _closest(str(k), keys)
+                hint = f" (did you mean {near!r}?)" if near else ""
+                self.add(_join(where, str(k)), f"unknown key{hint}; allowed: {sorted(keys)}")
+                ok = False
+        for k, required in keys.items():
+            if required and k not in value:
+                self.add(_join(where, k), "missing required key")
+                ok = False
+        return value if ok or True else None
+
+    def number(
+        self,
+        value: Any,
+        where: str,
+        *,
+        integer: bool = False,
+        low: float | None = None,
+        low_inclusive: bool = True,
+        high: float | None = None,
+    ) -> float | int | None:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            self.add(where, f"must be {'an integer' if integer else 'a number'}, got {_kind(value)}")
+            return None
+        if integer and not (isinstance(value, int) or float(value).is_integer()):
+            self.add(where, f"must be an integer, got {value!r}")
+            return None
+        if not math.isfinite(value):
+            self.add(where, f"must be finite, got {value!r}")
+            return None
+        if low is not None and (value < low or (value == low and not low_inclusive)):
+            rel = ">=" if low_inclusive else ">"
+            self.add(where, f"must be {rel} {low:g}, got {value!r}")
+            return None
+        if high is not None and value > high:
+            self.add(where, f"must be <= {high:g}, got {value!r}")
+            return None
+        return int(value) if integer else float(value)
+
+    def polygon(self, value: Any, where: str) -> ConvexPolygon | None:
+        if not isinstance(value, list):
+            self.add(where, f"must be a list of [x, y] pairs, got {_kind(value)}")
+            return None
+        pts = []
+        for i, p in enumerate(value):
+            w = f"{where}[{i}]"
+            if not isinstance(p, list) or len(p) != 2:
+                self.add(w, f"must be an [x, y] pair, got {p!r}")
+                return None
+            xy = [self.number(c, f"{w}[{j}]") for j, c in enumerate(p)]
+            if any(c is None for c in xy):
+                return None
+            pts.append(xy)
+        reason = polygon_validity_reason(np.array(pts, dtype=float).reshape(-1, 2))
+        if reason is not None:
+            self.add(where, reason)
+            return None
+        return ConvexPolygon(np.array(pts, dtype=float))
+
+    def pose(self, value: Any, where: str) -> tuple[float, float, float] | None:
+        if not isinstance(value, list) or len(value) != 3:
+            self.add(where, f"must be [x, y, theta] (metres, metres, radians), got {value!r}")
+            return None
+        xs = [self.number(c, f"{where}[{i}]") for i, c in enumerate(value)]
+        if any(c is None for c in xs):
+            return None
+        return (float(xs[0]), float(xs[1]), float(xs[2]))
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return "nothing (null)"
+    return {bool: "a boolean", str: "a string", list: "a list", dict: "a mapping"}.get(
+        type(value), f"{type(value).__name__} {value!r}"
+    )
+
+
+def _join(where: str, key: str) -> str:
+    return f"{where}.{key}" if where else key
+
+
+def _closest(key: str, keys: dict[str, bool]) -> str | None:
+    import difflib
+
+    near = difflib.get_close_matches(key, list(keys), n=1, cutoff=0.6)
+    return near[0] if near else None
+
+
+def _feature(
+    ck: _Checker, value: Any, where: str, polygon: ConvexPolygon | None, owner: str
+) -> Feature | None:
+    if not isinstance(value, str):
+        ck.add(where, f"must be a feature name like v0 or e2, got {_kind(value)}")
+        return None
+    try:
+        f = Feature.parse(value)
+    except ValueError as exc:
+        ck.add(where, str(exc))
+        return None
+    if polygon is not None and not polygon.has_feature(f):
+        ck.add(where, f"{owner} has no feature {value} (it has v0..v{polygon.n - 1}, e0..e{polygon.n - 1})")
+        return None
+    return f
+
+
+def parse_scenario(data: Any, file: str = "<string>", check_physics: bool = True) -> Scenario:
+    """Builds a :class:`Scenario` from a parsed YAML document.
+
+    Args:
+        data: the document (mappings, lists, scalars).
+        file: the file name used in messages.
+        check_physics: also reject start or goal poses that penetrate an obstacle or are not
+            statically stable without robot contacts (paper IV requires both).
+
+    Raises:
+        ScenarioError: listing every problem found.
+    """
+    ck = _Checker(file)
+    top = ck.mapping(data, "", _TOP_KEYS)
+    if top is None:
+        raise ScenarioError(ck.problems)
+
+    name = top.get("name")
+    if "name" in top and (not isinstance(name, str) or not NAME_PATTERN.match(name)):
+        ck.add("name", f"must match [a-z0-9_-]+, got {name!r}")
+    description = top.get("description", "")
+    if not isinstance(description, str):
+        ck.add("description", f"must be a string, got {_kind(description)}")
+    gravity = 9.81
+    if "gravity" in top:
+        gravity = ck.number(top["gravity"], "gravity", low=0.0, low_inclusive=False, high=1000.0)
+
+    obj = None
+    if "object" in top:
+        o = ck.mapping(top["object"], "object", _OBJECT_KEYS)
+        if o is not None:
+            poly = ck.polygon(o["vertices"], "object.vertices") if "vertices" in o else None
+            mass = (
+                ck.number(o["mass"], "object.mass", low=0.0, low_inclusive=False)
+                if "mass" in o
+                else None
+            )
+            if poly is not None and not _origin_inside(poly):
+                ck.add("object.vertices", "the origin (centre of mass) must lie inside the object")
+            if poly is not None and mass is not None:
+                obj = ObjectSpec(poly, float(mass))
+
+    obstacles: list[Obstacle] = []
+    if "obstacles" in top:
+        lst = top["obstacles"]
+        if not isinstance(lst, list) or not lst:
+            ck.add("obstacles", f"must be a non-empty list of obstacles, got {_kind(lst)}")
+        else:
+            seen: set[str] = set()
+            for i, item in enumerate(lst):
+                w = f"obstacles[{i}]"
+                m = ck.mapping(item, w, _OBSTACLE_KEYS)
+                if m is None:
+                    continue
+                oname = m.get("name")
+                if "name" in m:
+                    if not isinstance(oname, str) or not OBSTACLE_NAME_PATTERN.match(oname):
+                        ck.add(f"{w}.name", f"must match [A-Za-z0-9_-]+, got {oname!r}")
+                        oname = None
+                    elif oname in seen:
+                        ck.add(f"{w}.name", f"duplicate obstacle name {oname!r}")
+                        oname = None
+                    else:
+                        seen.add(oname)
+                poly = ck.polygon(m["vertices"], f"{w}.vertices") if "vertices" in m else None
+                mu = ck.number(m["friction"], f"{w}.friction", low=0.0) if "friction" in m else None
+                if oname is not None and poly is not None and mu is not None:
+                    obstacles.append(Obstacle(oname, poly, float(mu)))
+
+    robot = None
+    if "robot" in top:
+        r = ck.mapping(top["robot"], "robot", _ROBOT_KEYS)
+        if r is not None:
+            fingers = (
+                ck.number(r["fingers"], "robot.fingers", integer=True, low=1, high=4)
+                if "fingers" in r
+                else None
+            )
+            mu = ck.number(r["friction"], "robot.friction", low=0.0) if "friction" in r else None
+            fmax = (
+                ck.number(r["max_force"], "robot.max_force", low=0.0, low_inclusive=False)
+                if "max_force" in r
+                else None
+            )
+            if None not in (fingers, mu, fmax):
+                robot = RobotSpec(int(fingers), float(mu), float(fmax))
+
+    start = ck.pose(top["start"], "start") if "start" in top else None
+    goal = ck.pose(top["goal"], "goal") if "goal" in top else None
+
+    planner = PlannerParams()
+    if "planner" in top:
+        keys = {k: False for k in (*_PLANNER_RANGES, "prehensile")}
+        p = ck.mapping(top["planner"], "planner", keys)
+        if p is not None:
+            values: dict[str, Any] = {}
+            for k, (typ, low, incl, high) in _PLANNER_RANGES.items():
+                if k in p:
+                    v = ck.number(
+                        p[k], f"planner.{k}", integer=typ is int, low=low, low_inclusive=incl,
+                        high=high,
+                    )
+                    if v is not None:
+                        values[k] = v
+            if "prehensile" in p:
+                if isinstance(p["prehensile"], bool):
+                    values["prehensile"] = p["prehensile"]
+                else:
+                    ck.add("planner.prehensile", f"must be true or false, got {_kind(p['prehensile'])}")
+            planner = replace(planner, **values)
+
+    seeds: list[ContactState] = []
+    if "seeds" in top:
+        lst = top["seeds"]
+        if not isinstance(lst, list):
+            ck.add("seeds", f"must be a list of contact states, got {_kind(lst)}")
+        else:
+            by_name = {o.name: o for o in obstacles}
+            for i, state in enumerate(lst):
+                w = f"seeds[{i}]"
+                if not isinstance(state, list) or not state:
+                    ck.add(w, f"must be a non-empty list of principal contacts, got {_kind(state)}")
+                    continue
+                pcs = []
+                for j, pc in enumerate(state):
+                    wj = f"{w}[{j}]"
+                    m = ck.mapping(pc, wj, _PC_KEYS)
+                    if m is None or any(k not in m for k in _PC_KEYS):
+                        continue
+                    oname = m["obstacle"]
+                    if oname not in by_name:
+                        ck.add(f"{wj}.obstacle", f"no obstacle named {oname!r}")
+                        continue
+                    fo = _feature(ck, m["object"], f"{wj}.object", obj.polygon if obj else None, "the object")
+                    ff = _feature(ck, m["fixed"], f"{wj}.fixed", by_name[oname].polygon, f"obstacle {oname!r}")
+                    if fo is not None and ff is not None:
+                        pcs.append(PrincipalContact(oname, fo, ff))
+                if len(pcs) == len(state):
+                    if len(set(pcs)) != len(pcs):
+                        ck.add(w, "repeats a principal contact")
+                    else:
+                        seeds.append(frozenset(pcs))
+
+    if ck.problems:
+        raise ScenarioError(ck.problems)
+
+    scenario = Scenario(
+        name=name,
+        description=description,
+        gravity=float(gravity),
+        object=obj,
+        obstacles=tuple(obstacles),
+        robot=robot,
+        start=start,
+        goal=goal,
+        seeds=tuple(seeds),
+        planner=planner,
+        source=file,
+    )
+    if check_physics:
+        problems = physical_problems(scenario)
+        if problems:
+            raise ScenarioError(problems)
+    return scenario
+
+
+def _origin_inside(poly: ConvexPolygon) -> bool:
+    v = poly.vertices
+    e = poly.edge_vectors
+    return bool(np.all(e[:, 0] * (-v[:, 1]) - e[:, 1] * (-v[:, 0]) > 0))
+
+
+def physical_problems(scenario: Scenario) -> list[Problem]:
+    """Checks that start and goal are collision-free and statically stable without fingers.
+
+    Stability is a force-balance QP on the environment contacts detected at the pose
+    (:func:`hierplan.programs.force_feasibility.is_statically_stable`).
+    """
+    from hierplan.collision import CollisionWorld
+    from hierplan.contacts import detect_contact_state, state_to_str
+    from hierplan.programs.force_feasibility import is_statically_stable
+
+    world = CollisionWorld.from_scenario(scenario)
+    tol = scenario.planner.contact_tolerance
+    problems = []
+    for key, X in (("start", scenario.X_WO_start), ("goal", scenario.X_WO_goal)):
+        depth = world.penetration_depth(X)
+        if depth > tol:
+            hits = ", ".join(p.obstacle for p in world.penetrations(X) if p.depth > tol)
+            problems.append(
+                Problem(scenario.source, key, f"the object penetrates {hits} by {depth:.4g} m")
+            )
+            continue
+        state = detect_contact_state(scenario, X)
+        if not is_statically_stable(scenario, X, state):
+            problems.append(
+                Problem(
+                    scenario.source,
+                    key,
+                    "the object is not statically stable here without robot contacts "
+                    f"(contacts: {state_to_str(state)})",
+                )
+            )
+    return problems
+
+
+def load_scenario(path: str | Path, check_physics: bool = True) -> Scenario:
+    """Loads and validates a scenario file.
+
+    Raises:
+        ScenarioError: for an unreadable file, YAML syntax errors (with the line) and every
+            field-level problem.
+    """
+    path = Path(path)
+    file = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError([Problem(file, "", "no such file")]) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError([Problem(file, "", f"cannot read the file: {exc}")]) from None
+    return loads_scenario(text, file, check_physics)
+
+
+def loads_scenario(text: str, file: str = "<string>", check_physics: bool = True) -> Scenario:
+    """Parses and validates a scenario from YAML text."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ScenarioError([Problem(file, where, f"YAML syntax error: {problem}")]) from None
+    return parse_scenario(data, file, check_physics)

@@ -1,0 +1,29 @@
+# Paper Fig. 9: tumble a standing box over a low obstacle to the far side of the table.
+name: tumble
+description: >-
+  A 0.16 m x 0.20 m box stands on a table; a 0.10 m x 0.04 m block sits 0.125 m to its
+  right. The goal is the box lying on its side on the far side of the block (turned by -90
+  degrees). Only non-prehensile moves are allowed, as in the paper.
+gravity: 9.81
+object:
+  vertices: [[-0.08, -0.10], [0.08, -0.10], [0.08, 0.10], [-0.08, 0.10]]
+  mass: 1.0
+obstacles:
+  - name: table
+    vertices: [[-0.40, -0.05], [0.80, -0.05], [0.80, 0.0], [-0.40, 0.0]]
+    friction: 0.5
+  - name: block
+    vertices: [[0.205, 0.0], [0.305, 0.0], [0.305, 0.04], [0.205, 0.04]]
+    friction: 0.5
+robot:
+  fingers: 2
+  friction: 0.8
+  max_force: 20.0
+start: [0.0, 0.10, 0.0]
+goal: [0.50, 0.08, -1.5707963267948966]
+planner:
+  poses_per_state: 5
+  surface_discretization: 12
+  random_seed: 0
+  time_limit_s: 600
+  prehensile: false

@@ -154,9 +154,7 @@ class CollisionWorld:
         poses = np.array([rotate_pose_about(X_WO, p_WP, dtheta * i / k) for i in range(k + 1)])
         return self._swept_depth(poses, reach, dtheta / k)
 
-    def interpolation_depth(
-        self, X0: Pose, X1: Pose, tol: float = PENETRATION_TOLERANCE
-    ) -> float:
+    def interpolation_depth(self, X0: Pose, X1: Pose, tol: float = PENETRATION_TOLERANCE) -> float:
         """Conservative penetration over the linear interpolation of ``(x, y, theta)``."""
         dtheta = float(X1[2] - X0[2])
         reach = self.object_polygon.radius

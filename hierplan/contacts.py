@@ -59,7 +59,9 @@ class PrincipalContact:
 
     @staticmethod
     def from_dict(d: Mapping[str, str]) -> PrincipalContact:
-        return PrincipalContact(d["obstacle"], Feature.parse(d["object"]), Feature.parse(d["fixed"]))
+        return PrincipalContact(
+            d["obstacle"], Feature.parse(d["object"]), Feature.parse(d["fixed"])
+        )
 
 
 def state_key(state: ContactState) -> tuple[PrincipalContact, ...]:
@@ -117,11 +119,17 @@ def pc_contains(
 
 
 def contained_pcs(
-    z: PrincipalContact, object_polygon: ConvexPolygon, obstacle_polygons: Mapping[str, ConvexPolygon]
+    z: PrincipalContact,
+    object_polygon: ConvexPolygon,
+    obstacle_polygons: Mapping[str, ConvexPolygon],
 ) -> list[PrincipalContact]:
     """Every PC that ``z`` contains, in a stable order."""
     obs = obstacle_polygons[z.obstacle]
-    obj_sub = [Feature("v", i) for i in object_polygon.feature_vertices(z.object)] if z.object.is_edge else []
+    obj_sub = (
+        [Feature("v", i) for i in object_polygon.feature_vertices(z.object)]
+        if z.object.is_edge
+        else []
+    )
     fix_sub = [Feature("v", j) for j in obs.feature_vertices(z.fixed)] if z.fixed.is_edge else []
     out = [PrincipalContact(z.obstacle, a, b) for a in obj_sub for b in fix_sub]
     out += [PrincipalContact(z.obstacle, z.object, b) for b in fix_sub]
@@ -283,11 +291,15 @@ def detect_pcs(
             continue
         P = np.array(pts)
         spread = np.max(np.hypot(*(P[:, None, :] - P[None, :, :]).transpose(2, 0, 1)))
-        if spread >= tol and abs(cross2(e_obj[i], e_obs[j])) <= 0.1 * np.hypot(*e_obj[i]) * np.hypot(*e_obs[j]):
+        if spread >= tol and abs(cross2(e_obj[i], e_obs[j])) <= 0.1 * np.hypot(
+            *e_obj[i]
+        ) * np.hypot(*e_obs[j]):
             found.add(PrincipalContact(obstacle_name, Feature("e", i), Feature("e", j)))
     polys = {obstacle_name: obstacle_polygon}
     return frozenset(
-        z for z in found if not any(pc_contains(w, z, object_polygon, polys) for w in found if w != z)
+        z
+        for z in found
+        if not any(pc_contains(w, z, object_polygon, polys) for w in found if w != z)
     )
 
 
@@ -320,7 +332,9 @@ def environment_contact_points(
         obs = scenario.obstacle(pc.obstacle).polygon
         Q = obs.vertices
         if pc.kind == "vertex-edge":
-            out.append(ContactPoint(pc.obstacle, V[pc.object.index], obs.normals[pc.fixed.index], pc))
+            out.append(
+                ContactPoint(pc.obstacle, V[pc.object.index], obs.normals[pc.fixed.index], pc)
+            )
         elif pc.kind == "edge-vertex":
             out.append(ContactPoint(pc.obstacle, Q[pc.fixed.index], -N_obj[pc.object.index], pc))
         elif pc.kind == "edge-edge":

@@ -296,8 +296,20 @@ class ConvexPolygon:
         v = self.vertices
         w = np.roll(v, -1, axis=0)
         c = cross2(v, w)
-        j = np.sum(c * (v[:, 0] ** 2 + v[:, 0] * w[:, 0] + w[:, 0] ** 2 + v[:, 1] ** 2
-                        + v[:, 1] * w[:, 1] + w[:, 1] ** 2)) / 12.0
+        j = (
+            np.sum(
+                c
+                * (
+                    v[:, 0] ** 2
+                    + v[:, 0] * w[:, 0]
+                    + w[:, 0] ** 2
+                    + v[:, 1] ** 2
+                    + v[:, 1] * w[:, 1]
+                    + w[:, 1] ** 2
+                )
+            )
+            / 12.0
+        )
         return float(mass * j / self.area)
 
     def features(self) -> list[Feature]:

@@ -249,7 +249,9 @@ class _Checker:
         high: float | None = None,
     ) -> float | int | None:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            self.add(where, f"must be {'an integer' if integer else 'a number'}, got {_kind(value)}")
+            self.add(
+                where, f"must be {'an integer' if integer else 'a number'}, got {_kind(value)}"
+            )
             return None
         if integer and not (isinstance(value, int) or float(value).is_integer()):
             self.add(where, f"must be an integer, got {value!r}")
@@ -327,7 +329,10 @@ def _feature(
         ck.add(where, str(exc))
         return None
     if polygon is not None and not polygon.has_feature(f):
-        ck.add(where, f"{owner} has no feature {value} (it has v0..v{polygon.n - 1}, e0..e{polygon.n - 1})")
+        ck.add(
+            where,
+            f"{owner} has no feature {value} (it has v0..v{polygon.n - 1}, e0..e{polygon.n - 1})",
+        )
         return None
     return f
 
@@ -431,7 +436,11 @@ def parse_scenario(data: Any, file: str = "<string>", check_physics: bool = True
             for k, (typ, low, incl, high) in _PLANNER_RANGES.items():
                 if k in p:
                     v = ck.number(
-                        p[k], f"planner.{k}", integer=typ is int, low=low, low_inclusive=incl,
+                        p[k],
+                        f"planner.{k}",
+                        integer=typ is int,
+                        low=low,
+                        low_inclusive=incl,
                         high=high,
                     )
                     if v is not None:
@@ -440,7 +449,9 @@ def parse_scenario(data: Any, file: str = "<string>", check_physics: bool = True
                 if isinstance(p["prehensile"], bool):
                     values["prehensile"] = p["prehensile"]
                 else:
-                    ck.add("planner.prehensile", f"must be true or false, got {_kind(p['prehensile'])}")
+                    ck.add(
+                        "planner.prehensile", f"must be true or false, got {_kind(p['prehensile'])}"
+                    )
             planner = replace(planner, **values)
 
     seeds: list[ContactState] = []
@@ -465,8 +476,12 @@ def parse_scenario(data: Any, file: str = "<string>", check_physics: bool = True
                     if oname not in by_name:
                         ck.add(f"{wj}.obstacle", f"no obstacle named {oname!r}")
                         continue
-                    fo = _feature(ck, m["object"], f"{wj}.object", obj.polygon if obj else None, "the object")
-                    ff = _feature(ck, m["fixed"], f"{wj}.fixed", by_name[oname].polygon, f"obstacle {oname!r}")
+                    fo = _feature(
+                        ck, m["object"], f"{wj}.object", obj.polygon if obj else None, "the object"
+                    )
+                    ff = _feature(
+                        ck, m["fixed"], f"{wj}.fixed", by_name[oname].polygon, f"obstacle {oname!r}"
+                    )
                     if fo is not None and ff is not None:
                         pcs.append(PrincipalContact(oname, fo, ff))
                 if len(pcs) == len(state):

@@ -1,0 +1,48 @@
+# hierplan: `make demo` runs the main job, `make test` the whole test suite.
+# Both create the virtualenv .venv in the checkout on first use (python3 -m venv, then
+# pip install -e ".[dev]"); the install is redone only when pyproject.toml changes.
+
+PYTHON ?= python3
+VENV ?= .venv
+OUT ?= out
+SCENARIO ?= models/tumble.yaml
+
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: help venv demo test lint format bench clean
+
+help:
+	@echo "make demo   validate and draw $(SCENARIO) into $(OUT)/"
+	@echo "make test   run the whole test suite (tests/ and the doctests of hierplan/)"
+	@echo "make lint   ruff check and format check"
+	@echo "make bench  collision micro-benchmark"
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV) || { rm -rf $(VENV); \
+	  echo "error: \"$(PYTHON) -m venv\" failed; on Debian install python3-venv" >&2; exit 1; }
+
+$(STAMP): pyproject.toml | $(BIN)/python
+	@echo "installing hierplan and its dependencies into $(VENV) (once; about a minute)"
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[dev]"
+	touch $@
+
+venv: $(STAMP)
+
+# The main job. Later stages append their commands here (plan, simulate, ...).
+demo: $(STAMP)
+	$(BIN)/hierplan validate $(SCENARIO)
+	$(BIN)/hierplan show $(SCENARIO) --out $(OUT)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -n 2 tests --doctest-modules hierplan
+
+lint: $(STAMP)
+	$(BIN)/ruff check hierplan tests benchmarks examples
+	$(BIN)/ruff format --check hierplan tests benchmarks examples
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_collision.py
+
+clean:
+	rm -rf $(OUT) .pytest_cache .hypothesis

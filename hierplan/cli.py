@@ -1,0 +1,184 @@
+"""The ``hierplan`` command.
+
+Each subcommand is one function ``run(args) -> exit code`` registered with :func:`command`,
+together with a function that adds its arguments to its parser. Commands import what they need
+inside ``run`` so that ``hierplan --help`` and ``hierplan validate`` start fast (no
+``pydrake.all``, no matplotlib until a figure is drawn).
+
+To add a subcommand::
+
+    def _plan_arguments(p: argparse.ArgumentParser) -> None:
+        p.add_argument("scenario", type=Path)
+        p.add_argument("--out", type=Path, required=True)
+
+    @command("plan", "plan a scenario and write the plan file", _plan_arguments)
+    def cmd_plan(args: argparse.Namespace) -> int:
+        from hierplan.scenario import load_scenario
+        ...
+        return EXIT_OK
+
+Exit codes: :data:`EXIT_OK` (0) on success; :data:`EXIT_BAD_INPUT` (2) for a malformed scenario
+or bad arguments; every :class:`hierplan.scenario.ScenarioError` raised anywhere in a command is
+turned into its messages on stderr (one problem a line, ``file: field: message``) and exit code
+2, without a traceback. Commands write their outputs with :func:`hierplan.io.write_atomic`
+after all input has been validated, so a failing command writes nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+"""The command ran but did not succeed (e.g. no plan found); used by later commands."""
+EXIT_BAD_INPUT = 2
+
+
+@dataclass(frozen=True)
+class Command:
+    """A registered subcommand.
+
+    Attributes:
+        name: the word after ``hierplan``.
+        help: one line for ``hierplan --help``.
+        arguments: adds the command's arguments to its parser.
+        run: does the work and returns the exit code.
+    """
+
+    name: str
+    help: str
+    arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+COMMANDS: dict[str, Command] = {}
+
+
+def command(
+    name: str,
+    help: str,
+    arguments: Callable[[argparse.ArgumentParser], None] = lambda p: None,
+) -> Callable[[Callable[[argparse.Namespace], int]], Callable[[argparse.Namespace], int]]:
+    """Registers the decorated function as the subcommand ``name``."""
+
+    def register(run: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+        if name in COMMANDS:
+            raise ValueError(f"command {name!r} registered twice")
+        COMMANDS[name] = Command(name, help, arguments, run)
+        return run
+
+    return register
+
+
+def _err(*lines: str) -> None:
+    for line in lines:
+        print(line, file=sys.stderr)
+
+
+# ------------------------------------------------------------------------------ validate
+
+
+def _validate_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenarios", nargs="+", type=Path, metavar="SCENARIO", help="YAML files")
+    p.add_argument(
+        "--no-physics",
+        action="store_true",
+        help="skip the collision and static-stability checks of the start and goal poses",
+    )
+
+
+@command(
+    "validate",
+    "check scenario files; exit 0 if all are valid, 2 with every problem otherwise",
+    _validate_arguments,
+)
+def cmd_validate(args: argparse.Namespace) -> int:
+    from hierplan.scenario import ScenarioError, load_scenario
+
+    failed = False
+    for path in args.scenarios:
+        try:
+            s = load_scenario(path, check_physics=not args.no_physics)
+        except ScenarioError as exc:
+            failed = True
+            _err(*(str(p) for p in exc.problems))
+        else:
+            print(f"{path}: ok ({s.name}: {len(s.obstacles)} obstacles, {s.object.polygon.n}-gon)")
+    return EXIT_BAD_INPUT if failed else EXIT_OK
+
+
+# ---------------------------------------------------------------------------------- show
+
+
+def _show_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", type=Path, metavar="SCENARIO", help="YAML file")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    p.add_argument("--no-labels", action="store_true", help="omit the feature labels")
+    p.add_argument(
+        "--no-physics",
+        action="store_true",
+        help="draw even if the start or goal pose collides or is not statically stable",
+    )
+    p.add_argument("--dpi", type=int, default=150, help="resolution (default: 150)")
+
+
+@command(
+    "show",
+    "draw a scenario (obstacles, start and goal, feature names) to DIR/<name>.png",
+    _show_arguments,
+)
+def cmd_show(args: argparse.Namespace) -> int:
+    from hierplan.io import write_atomic
+    from hierplan.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, check_physics=not args.no_physics)
+    from hierplan.viz.figures import scenario_png
+
+    png = scenario_png(scenario, labels=not args.no_labels, dpi=args.dpi)
+    path = write_atomic(args.out / f"{scenario.name}.png", png)
+    print(path)
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------------------------- main
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every registered subcommand."""
+    from hierplan import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="hierplan",
+        description="Hierarchical planning for multi-contact non-prehensile manipulation.",
+        epilog="Run 'hierplan COMMAND --help' for a command's options.",
+    )
+    parser.add_argument("--version", action="version", version=f"hierplan {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
+    for c in COMMANDS.values():
+        p = sub.add_parser(c.name, help=c.help, description=c.help)
+        c.arguments(p)
+        p.set_defaults(_run=c.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the command line ``argv`` (default: ``sys.argv[1:]``) and returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "_run", None) is None:
+        parser.print_help(sys.stderr)
+        return EXIT_BAD_INPUT
+    from hierplan.scenario import ScenarioError
+
+    try:
+        return int(args._run(args))
+    except ScenarioError as exc:
+        _err(*(str(p) for p in exc.problems))
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        _err("interrupted")
+        return 130

@@ -1,0 +1,681 @@
+"""The plan-execution controller of paper IV-D as a Drake ``LeafSystem``.
+
+The controller reads the plant state (object pose and finger positions) and writes the desired
+state ``[q_d; v_d]`` of the fingers' PD-controlled joints. It walks through the plan's steps:
+
+Transfer (``X_{k-1} -> X_k`` by a translation, a rotation about ``pivot`` or a prehensile move).
+    The step's reference progress is ``s_ref(t) = min(1, (t - t_k) / T_k)`` with
+    ``T_k = max(|dp| / translation_speed, |dtheta| / rotation_speed)``. The measured progress
+    ``s_meas`` is the measured pose projected on the motion. The command pose ``X_cmd`` is the
+    *measured* pose advanced along the planned motion by ``clip(s_ref - s_meas, -ds, ds)``
+    (a rotation turns about the pivot carried with the measured object), ``ds`` chosen so no
+    contact point leads or lags by more than ``lead`` metres. For finger ``i`` with object-frame
+    contact ``c_i``, outward normal ``n_i`` and planned force ``f_i`` (rotated with the object),
+    with ``dc_i`` the planned velocity of the contact point:
+    ``r_i = X_cmd * (c_i + rho n_i) + sign(dc_i . f_i) delta f_i`` when ``dc_i . f_i > 0``
+    (paper: ``dr = sign(dc . f) delta f``), ``r_i = X_cmd * (c_i + rho n_i) - backoff f_i/|f_i|``
+    when ``dc_i . f_i < 0`` (slightly detached), ``rho`` the finger radius. A prehensile move
+    tracks the planned pose ``X(s_cmd)``, ``s_cmd = clip(s_ref, s_meas - ds, s_meas + ds)``,
+    every finger squeezing with ``delta f_i``. The step ends when the object is within
+    ``position_tolerance`` and ``angle_tolerance`` of ``X_k`` and ``s_ref = 1`` or ``s_meas >= 1``,
+    or after ``timeout_factor * T_k + timeout_margin``.
+
+Transit (the object stays at ``X_k``; fingers are added, removed or moved).
+    Contacts are mapped through the pose measured when the step begins. First every arriving
+    finger travels around the object (:mod:`hierplan.execution.routes`) to ``clearance`` off its
+    contact along the outward normal, approaches along the normal and presses with
+    ``delta f``; then every leaving finger lifts off along the normal and parks
+    ``park_distance`` out, and a finger that changes contact lifts off, goes around and
+    approaches its new point. Fingers that keep their contact hold it with ``delta f``
+    throughout. Transits are pure position control.
+
+``delta`` defaults to ``1 / finger_kp`` so that a finger at rest on a rigid object applies its
+planned force.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem, State
+
+from hierplan.execution.plan_reader import FingerContact, Plan, PlanFormatError, PlanStep
+from hierplan.execution.plant import PlanarPlant
+from hierplan.execution.routes import TimedPath, concatenate, finger_route
+from hierplan.geometry import (
+    Pose,
+    inverse_transform_points,
+    rotate_pose_about,
+    rotate_vectors,
+    transform_points,
+    wrap_angle,
+)
+from hierplan.motion import Motion
+from hierplan.scenario import Scenario
+
+POINT_TOLERANCE = 2e-3
+"""How far (m) a step's written finger point may be from its ``edge``/``s`` point."""
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Settings of the execution controller; every field has a default.
+
+    Attributes:
+        translation_speed: planned speed of the centre of mass in translations (m/s).
+        rotation_speed: planned angular speed in rotations (rad/s).
+        finger_speed: speed of fingers travelling in transits (m/s).
+        approach_speed: speed of the last ``clearance`` of an approach or lift-off (m/s).
+        delta: push gain (m/N) of ``dr = sign(dc . f) delta f``; ``None`` means ``1 / finger_kp``.
+        backoff: how far a finger whose force opposes its contact's motion detaches (m).
+        lead: largest lead or lag of the commanded contact points over the measured ones (m).
+        clearance: distance off the object of approach and lift-off points (m).
+        park_distance: distance off the object where a released finger waits (m).
+        position_tolerance: the object is at a step's pose within this distance (m) ...
+        angle_tolerance: ... and this angle (rad).
+        timeout_factor: a transfer gives up after ``timeout_factor * T + timeout_margin``.
+        timeout_margin: see ``timeout_factor`` (s).
+        settle_time: pause after each transit phase (s).
+        control_period: period of the controller's update (s).
+    """
+
+    translation_speed: float = 0.05
+    rotation_speed: float = 0.5
+    finger_speed: float = 0.25
+    approach_speed: float = 0.05
+    delta: float | None = None
+    backoff: float = 0.002
+    lead: float = 0.004
+    clearance: float = 0.01
+    park_distance: float = 0.04
+    position_tolerance: float = 0.003
+    angle_tolerance: float = 0.03
+    timeout_factor: float = 3.0
+    timeout_margin: float = 1.0
+    settle_time: float = 0.2
+    control_period: float = 0.005
+
+    def __post_init__(self) -> None:
+        for name in (
+            "translation_speed",
+            "rotation_speed",
+            "finger_speed",
+            "approach_speed",
+            "lead",
+            "clearance",
+            "park_distance",
+            "position_tolerance",
+            "angle_tolerance",
+            "control_period",
+        ):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+
+
+# ------------------------------------------------------------------------ resolving a plan
+
+
+@dataclass(frozen=True)
+class ObjectContact:
+    """A finger contact in the object frame.
+
+    Attributes:
+        edge: object edge index.
+        s: metres along the edge from its first vertex.
+        p_O: contact point.
+        n_O: outward unit normal of the edge.
+        f_O: planned force on the object, object frame.
+    """
+
+    edge: int
+    s: float
+    p_O: np.ndarray
+    n_O: np.ndarray
+    f_O: np.ndarray
+
+    def same_point(self, other: ObjectContact | None) -> bool:
+        return other is not None and other.edge == self.edge and abs(other.s - self.s) <= 1e-6
+
+
+@dataclass(frozen=True)
+class ResolvedStep:
+    """A plan step with its contacts in the object frame and its motion.
+
+    Attributes:
+        index: index in the plan.
+        kind: ``start``, ``transit`` or ``transfer``.
+        X_WO: the pose the step ends at.
+        fingers: object-frame contact per finger (``None``: off the object).
+        motion: the transfer's motion (``None`` otherwise).
+        duration: planned duration of a transfer (s), 0 otherwise.
+        push_sign: ``sign(dc . f)`` per finger for a non-prehensile transfer.
+        dc_W: planned contact velocity per unit progress, per finger (transfers).
+    """
+
+    index: int
+    kind: str
+    X_WO: Pose
+    fingers: tuple[ObjectContact | None, ...]
+    motion: Motion | None
+    duration: float = 0.0
+    push_sign: tuple[float, ...] = ()
+    dc_W: tuple[np.ndarray | None, ...] = ()
+
+
+def _object_contact(
+    scenario: Scenario,
+    plan: Plan,
+    i: int,
+    j: int,
+    fc: FingerContact,
+    X_force: Pose,
+    X_options: list[Pose],
+) -> ObjectContact:
+    poly = scenario.object.polygon
+    where = f"{plan.source}: steps[{i}].fingers[{j}]"
+    if not 0 <= fc.edge < poly.n:
+        raise PlanFormatError(
+            f"{where}.edge: the object has edges e0..e{poly.n - 1}, got e{fc.edge}"
+        )
+    L = float(poly.edge_lengths[fc.edge])
+    if not -POINT_TOLERANCE <= fc.s <= L + POINT_TOLERANCE:
+        raise PlanFormatError(
+            f"{where}.s: must lie in [0, {L:.6g}] (edge e{fc.edge}), got {fc.s!r}"
+        )
+    p_O = poly.edge_point(fc.edge, min(max(fc.s, 0.0), L))
+    err = min(float(np.hypot(*(transform_points(X, p_O) - fc.p_W))) for X in X_options)
+    if err > POINT_TOLERANCE:
+        raise PlanFormatError(
+            f"{where}.point: {fc.p_W.tolist()} is {err:.4g} m from e{fc.edge} at s={fc.s:.6g} "
+            "at the step's pose"
+        )
+    return ObjectContact(
+        fc.edge, fc.s, p_O, poly.normals[fc.edge].copy(), rotate_vectors(-X_force[2], fc.f_W)
+    )
+
+
+def _motion(plan: Plan, i: int, step: PlanStep, X_prev: Pose) -> Motion:
+    m = step.motion
+    assert m is not None
+    if m.type == "rotation":
+        return Motion("rotation", X_prev, step.X_WO, m.pivot_W)
+    if m.type == "translation":
+        if abs(float(wrap_angle(step.X_WO[2] - X_prev[2]))) > 1e-6:
+            raise PlanFormatError(
+                f"{plan.source}: steps[{i}].motion: a translation must keep theta"
+            )
+        return Motion("translation", X_prev, step.X_WO)
+    return Motion("prehensile", X_prev, step.X_WO)
+
+
+def resolve_plan(scenario: Scenario, plan: Plan, params: ControllerParams) -> list[ResolvedStep]:
+    """Checks a parsed plan against the scenario and expresses it in the object frame.
+
+    Finger points must match their ``edge``/``s`` at the step's pose or (transfers) the previous
+    pose within :data:`POINT_TOLERANCE`; forces of a transfer are taken at the previous pose
+    (the start of its motion). Transfers must keep the previous step's contacts.
+
+    Raises:
+        PlanFormatError: unsuccessful plan, wrong finger count or inconsistent contacts.
+    """
+    if plan.status != "success":
+        raise PlanFormatError(
+            f"{plan.source}: the plan has status {plan.status!r}; nothing to execute"
+        )
+    if plan.num_fingers != scenario.robot.fingers:
+        raise PlanFormatError(
+            f"{plan.source}: steps have {plan.num_fingers} fingers, the scenario's robot has "
+            f"{scenario.robot.fingers}"
+        )
+    out: list[ResolvedStep] = []
+    X_prev = plan.steps[0].X_WO
+    prev_fingers: tuple[ObjectContact | None, ...] = (None,) * plan.num_fingers
+    for i, st in enumerate(plan.steps):
+        X_force = X_prev if st.kind == "transfer" else st.X_WO
+        fingers = tuple(
+            None
+            if fc is None
+            else _object_contact(scenario, plan, i, j, fc, X_force, [X_prev, st.X_WO])
+            for j, fc in enumerate(st.fingers)
+        )
+        if st.kind != "transfer":
+            out.append(ResolvedStep(i, st.kind, st.X_WO, fingers, None))
+        else:
+            for j, (a, b) in enumerate(zip(prev_fingers, fingers, strict=True)):
+                if (a is None) != (b is None) or (a is not None and not a.same_point(b)):
+                    raise PlanFormatError(
+                        f"{plan.source}: steps[{i}].fingers[{j}]: a transfer must keep the "
+                        "previous step's finger contacts"
+                    )
+            motion = _motion(plan, i, st, X_prev)
+            d = np.asarray(st.X_WO) - np.asarray(X_prev)
+            duration = max(
+                float(np.hypot(d[0], d[1])) / params.translation_speed
+                if motion.type != "rotation"
+                else 0.0,
+                abs(float(d[2])) / params.rotation_speed,
+                1e-3,
+            )
+            signs = []
+            dcs = []
+            for fc in fingers:
+                if fc is None:
+                    signs.append(0.0)
+                    dcs.append(None)
+                    continue
+                p_W = transform_points(X_prev, fc.p_O)
+                dc = motion.point_velocity(p_W)
+                f_W = rotate_vectors(X_prev[2], fc.f_O)
+                signs.append(float(np.sign(dc @ f_W)))
+                dcs.append(dc)
+            out.append(
+                ResolvedStep(
+                    i, "transfer", st.X_WO, fingers, motion, duration, tuple(signs), tuple(dcs)
+                )
+            )
+        prev_fingers = fingers
+        X_prev = st.X_WO
+    return out
+
+
+# --------------------------------------------------------------------- motion helpers
+
+
+def motion_progress(motion: Motion, X: Pose, rho: float) -> float:
+    """The fraction of ``motion`` done at pose ``X`` (projection on the motion, unclipped).
+
+    Translation: ``(p - p_0) . dp / |dp|^2``; rotation: ``(theta - theta_0) / dtheta``;
+    prehensile: the same projection of ``(dx, dy, rho dtheta)``.
+    """
+    X = np.asarray(X, float)
+    d = np.asarray(motion.X_end) - np.asarray(motion.X_start)
+    e = X - np.asarray(motion.X_start)
+    if motion.type == "rotation":
+        return float(e[2] / d[2]) if d[2] != 0 else 1.0
+    if motion.type == "translation":
+        n2 = float(d[:2] @ d[:2])
+        return float(e[:2] @ d[:2]) / n2 if n2 > 0 else 1.0
+    w = np.array([1.0, 1.0, rho * rho])
+    n2 = float(np.sum(w * d * d))
+    return float(np.sum(w * e * d)) / n2 if n2 > 0 else 1.0
+
+
+def advance_pose(motion: Motion, X: Pose, ds: float) -> Pose:
+    """``X`` moved by ``ds`` of ``motion``: the planned displacement (translation, prehensile) or
+    the planned rotation about the pivot carried with the object from the motion's start pose."""
+    X = np.asarray(X, float)
+    d = np.asarray(motion.X_end) - np.asarray(motion.X_start)
+    if motion.type == "rotation":
+        pivot_O = inverse_transform_points(motion.X_start, motion.pivot_W)
+        return rotate_pose_about(X, transform_points(X, pivot_O), ds * d[2])
+    return X + ds * d
+
+
+def point_velocity_at(motion: Motion, X: Pose, p_W: np.ndarray, rate: float) -> np.ndarray:
+    """World velocity of the object point ``p_W`` when ``X`` moves along ``motion`` at ``rate``
+    (progress per second)."""
+    d = np.asarray(motion.X_end) - np.asarray(motion.X_start)
+    if motion.type == "rotation":
+        pivot = transform_points(X, inverse_transform_points(motion.X_start, motion.pivot_W))
+        r = p_W - pivot
+        w = d[2] * rate
+        return np.array([-w * r[1], w * r[0]])
+    r = p_W - np.asarray(X[:2])
+    return rate * (d[:2] + d[2] * np.array([-r[1], r[0]]))
+
+
+def contact_displacement_scale(motion: Motion, contacts: list[np.ndarray]) -> float:
+    """Largest distance a contact point (object frame) moves over the whole motion (m)."""
+    if not contacts:
+        return 0.0
+    P0 = transform_points(motion.X_start, np.array(contacts))
+    P1 = transform_points(motion.X_end, np.array(contacts))
+    return float(np.max(np.hypot(*(P1 - P0).T)))
+
+
+def finger_point(X: Pose, c: ObjectContact, offset_normal: float) -> np.ndarray:
+    """World point ``X * (c.p_O + offset_normal * c.n_O)``."""
+    return transform_points(X, c.p_O + offset_normal * c.n_O)
+
+
+# -------------------------------------------------------------------------- the system
+
+
+@dataclass
+class ExecutorState:
+    """The controller's bookkeeping (kept in the context's abstract state).
+
+    Attributes:
+        step: index of the resolved step being executed.
+        entered: whether the step's start-up (routes, hold pose) is done.
+        t_step: time the step began.
+        phase: transit phase (0 arrive, 1 leave).
+        t_phase_end: end time of the current transit phase.
+        X_hold: measured pose at the start of a transit.
+        contacts: the contact each finger holds (or ``None``).
+        parks: where each off-object finger waits.
+        routes: per finger, the timed paths of the current phase (empty: hold).
+        hold_force: per finger, which step's force it holds with.
+        done: the plan has been executed.
+        timeouts: indices of transfer steps that ended by timeout.
+        step_times: ``(step index, start time, end time)`` of finished steps.
+    """
+
+    step: int
+    entered: bool
+    t_step: float
+    phase: int
+    t_phase_end: float
+    X_hold: np.ndarray
+    contacts: list[ObjectContact | None]
+    parks: list[np.ndarray]
+    routes: list[list[TimedPath]]
+    done: bool = False
+    timeouts: list[int] = field(default_factory=list)
+    step_times: list[tuple[int, float, float]] = field(default_factory=list)
+
+
+class PlanController(LeafSystem):
+    """Executes a plan on a :class:`~hierplan.execution.plant.PlanarPlant` (see module doc).
+
+    Ports:
+        input ``plant_state``: the plant's full state ``[q; v]``.
+        output ``finger_desired_state``: ``[q_d; v_d]`` for the finger instance's actuators.
+        output ``progress``: ``[step index, transit phase, s_ref, s_meas, done]``.
+
+    Args:
+        scenario: the scenario.
+        plan: a parsed, successful plan for it.
+        handles: the plant handles (for joint indices and the finger radius).
+        params: controller settings.
+        initial_fingers: ``(n, 2)`` starting finger positions (default: above the object).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        plan: Plan,
+        handles: PlanarPlant,
+        params: ControllerParams | None = None,
+        initial_fingers: np.ndarray | None = None,
+    ) -> None:
+        super().__init__()
+        self.scenario = scenario
+        self.plan = plan
+        self.params = params or ControllerParams()
+        self.rho = handles.params.finger_radius
+        self.delta = (
+            self.params.delta if self.params.delta is not None else 1.0 / handles.params.finger_kp
+        )
+        self.steps = resolve_plan(scenario, plan, self.params)
+        self.num_fingers = scenario.robot.fingers
+        plant = handles.plant
+        self._q_object = handles.object_joint.position_start()
+        self._q_fingers = [
+            (jx.position_start(), jz.position_start()) for jx, jz in handles.finger_joints
+        ]
+        self._xd_index = handles.finger_state_indices()
+        self._nq_act = 2 * self.num_fingers
+        self._obstacles = [o.polygon.vertices for o in scenario.obstacles]
+        if initial_fingers is None:
+            initial_fingers = default_finger_parks(scenario, self.params)
+        self.initial_fingers = np.asarray(initial_fingers, float).reshape(self.num_fingers, 2)
+
+        self._state_in = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
+        xd0 = self._desired_vector(self.initial_fingers, np.zeros_like(self.initial_fingers))
+        self._xd_group = self.DeclareDiscreteState(BasicVector(xd0))
+        self._progress_group = self.DeclareDiscreteState(5)
+        self._exec_index = self.DeclareAbstractState(AbstractValue.Make(self._initial_exec()))
+        self.DeclareStateOutputPort("finger_desired_state", self._xd_group)
+        self.DeclareStateOutputPort("progress", self._progress_group)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self.params.control_period, 0.0, self._update)
+
+    # ------------------------------------------------------------------ helpers
+    def _initial_exec(self) -> ExecutorState:
+        return ExecutorState(
+            step=1,
+            entered=False,
+            t_step=0.0,
+            phase=0,
+            t_phase_end=0.0,
+            X_hold=np.asarray(self.steps[0].X_WO, float),
+            contacts=[None] * self.num_fingers,
+            parks=[p.copy() for p in self.initial_fingers],
+            routes=[[] for _ in range(self.num_fingers)],
+        )
+
+    def _desired_vector(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
+        xd = np.zeros(2 * self._nq_act)
+        for (ix, iz), pi, vi in zip(self._xd_index, p, v, strict=True):
+            xd[ix], xd[iz] = pi
+            xd[self._nq_act + ix], xd[self._nq_act + iz] = vi
+        return xd
+
+    def executor_state(self, context: Context) -> ExecutorState:
+        """The bookkeeping in this system's ``context``."""
+        return context.get_abstract_state(self._exec_index).get_value()
+
+    def measured(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
+        x = self._state_in.Eval(context)
+        X = np.array(x[self._q_object : self._q_object + 3])
+        P = np.array([[x[a], x[b]] for a, b in self._q_fingers])
+        return X, P
+
+    def _hold_point(self, X: Pose, c: ObjectContact, press: bool = True) -> np.ndarray:
+        p = finger_point(X, c, self.rho)
+        if press:
+            p = p + self.delta * rotate_vectors(X[2], c.f_O)
+        return p
+
+    # ---------------------------------------------------------------- transits
+    def _arrive_route(
+        self, t: float, start: np.ndarray, X: Pose, c: ObjectContact
+    ) -> list[TimedPath]:
+        pre = finger_point(X, c, self.rho + self.params.clearance)
+        around = finger_route(
+            start,
+            pre,
+            self.scenario.object.polygon.at(X),
+            self._obstacles,
+            self.rho + 0.999 * self.params.clearance,
+            self.rho + 0.5 * self.params.clearance,
+        )
+        press = self._hold_point(X, c)
+        return concatenate(
+            [
+                TimedPath(around, t, self.params.finger_speed),
+                TimedPath(np.array([pre, press]), 0.0, self.params.approach_speed),
+            ]
+        )
+
+    def _leave_route(
+        self, t: float, X: Pose, c: ObjectContact
+    ) -> tuple[list[TimedPath], np.ndarray]:
+        here = self._hold_point(X, c)
+        lift = finger_point(X, c, self.rho + self.params.clearance)
+        park = finger_point(X, c, self.rho + self.params.park_distance)
+        return (
+            concatenate(
+                [
+                    TimedPath(np.array([here, lift]), t, self.params.approach_speed),
+                    TimedPath(np.array([lift, park]), 0.0, self.params.finger_speed),
+                ]
+            ),
+            park,
+        )
+
+    def _enter_transit(self, ex: ExecutorState, t: float, X_meas: Pose, phase: int) -> None:
+        st = self.steps[ex.step]
+        ex.X_hold = X_meas.copy()
+        ex.routes = [[] for _ in range(self.num_fingers)]
+        t_end = t
+        for i, (old, new) in enumerate(zip(ex.contacts, st.fingers, strict=True)):
+            if phase == 0 and old is None and new is not None:
+                ex.routes[i] = self._arrive_route(t, ex.parks[i], X_meas, new)
+            elif phase == 1 and old is not None and new is None:
+                ex.routes[i], ex.parks[i] = self._leave_route(t, X_meas, old)
+            elif phase == 1 and old is not None and new is not None and not old.same_point(new):
+                up, _ = self._leave_route(t, X_meas, old)
+                lifted = up[0].waypoints[-1]
+                ex.routes[i] = [up[0], *self._arrive_route(up[0].t_end, lifted, X_meas, new)]
+            if ex.routes[i]:
+                t_end = max(t_end, ex.routes[i][-1].t_end)
+        ex.phase = phase
+        ex.t_phase_end = t_end + (self.params.settle_time if t_end > t else 0.0)
+
+    def _transit_targets(self, ex: ExecutorState, t: float) -> tuple[np.ndarray, np.ndarray]:
+        st = self.steps[ex.step]
+        P = np.zeros((self.num_fingers, 2))
+        V = np.zeros((self.num_fingers, 2))
+        for i in range(self.num_fingers):
+            if ex.routes[i]:
+                path = next((p for p in ex.routes[i] if t < p.t_end), ex.routes[i][-1])
+                P[i], V[i] = path.at(t)
+                continue
+            old, new = ex.contacts[i], st.fingers[i]
+            c = new if (new is not None and (old is None or old.same_point(new))) else old
+            if ex.phase == 1 and new is not None:
+                c = new
+            if c is None:
+                P[i] = ex.parks[i]
+            else:
+                P[i] = self._hold_point(ex.X_hold, c)
+        return P, V
+
+    # --------------------------------------------------------------- transfers
+    def _transfer_targets(
+        self, ex: ExecutorState, t: float, X_meas: Pose
+    ) -> tuple[np.ndarray, np.ndarray, float, float]:
+        st = self.steps[ex.step]
+        m = st.motion
+        assert m is not None
+        s_ref = min(1.0, (t - ex.t_step) / st.duration)
+        s_meas = motion_progress(m, X_meas, self.scenario.object.polygon.radius)
+        scale = contact_displacement_scale(m, [c.p_O for c in st.fingers if c is not None])
+        ds = self.params.lead / scale if scale > 0 else 1.0
+        rate = 1.0 / st.duration if s_ref < 1.0 else 0.0
+        if m.type == "prehensile":
+            s_cmd = float(np.clip(s_ref, s_meas - ds, s_meas + ds))
+            X_cmd = m.pose_at(min(max(s_cmd, 0.0), 1.0))
+        else:
+            X_cmd = advance_pose(m, X_meas, float(np.clip(s_ref - s_meas, -ds, ds)))
+        P = np.zeros((self.num_fingers, 2))
+        V = np.zeros((self.num_fingers, 2))
+        for i, c in enumerate(st.fingers):
+            if c is None:
+                P[i] = ex.parks[i]
+                continue
+            base = finger_point(X_cmd, c, self.rho)
+            f_W = rotate_vectors(X_cmd[2], c.f_O)
+            sign = 1.0 if m.type == "prehensile" else st.push_sign[i]
+            if sign > 0:
+                base = base + self.delta * f_W
+            elif sign < 0:
+                n = float(np.hypot(*f_W))
+                base = base - self.params.backoff * (
+                    f_W / n if n > 0 else rotate_vectors(X_cmd[2], -c.n_O)
+                )
+            P[i] = base
+            V[i] = point_velocity_at(m, X_cmd, finger_point(X_cmd, c, 0.0), rate)
+        return P, V, s_ref, s_meas
+
+    def _transfer_done(
+        self, ex: ExecutorState, t: float, X_meas: Pose, s_ref: float, s_meas: float
+    ) -> bool:
+        st = self.steps[ex.step]
+        d = np.asarray(X_meas) - np.asarray(st.X_WO)
+        close = (
+            float(np.hypot(d[0], d[1])) <= self.params.position_tolerance
+            and abs(float(wrap_angle(d[2]))) <= self.params.angle_tolerance
+        )
+        if close and (s_ref >= 1.0 or s_meas >= 1.0):
+            return True
+        if t - ex.t_step > self.params.timeout_factor * st.duration + self.params.timeout_margin:
+            ex.timeouts.append(st.index)
+            return True
+        return False
+
+    # ------------------------------------------------------------------ update
+    def _update(self, context: Context, state: State) -> EventStatus:
+        t = context.get_time()
+        ex = copy.copy(self.executor_state(context))
+        ex.contacts = list(ex.contacts)
+        ex.parks = list(ex.parks)
+        ex.routes = list(ex.routes)
+        ex.timeouts = list(ex.timeouts)
+        ex.step_times = list(ex.step_times)
+        X_meas, _ = self.measured(context)
+        s_ref = s_meas = 0.0
+        P = np.array(ex.parks)
+        V = np.zeros_like(P)
+        for _ in range(len(self.steps) + 2):
+            if ex.done or ex.step >= len(self.steps):
+                ex.done = True
+                P = np.array(
+                    [
+                        ex.parks[i] if c is None else self._hold_point(ex.X_hold, c)
+                        for i, c in enumerate(ex.contacts)
+                    ]
+                )
+                break
+            st = self.steps[ex.step]
+            if not ex.entered:
+                ex.entered = True
+                ex.t_step = t
+                if st.kind == "transit":
+                    self._enter_transit(ex, t, X_meas, 0)
+            if st.kind == "transfer":
+                P, V, s_ref, s_meas = self._transfer_targets(ex, t, X_meas)
+                if not self._transfer_done(ex, t, X_meas, s_ref, s_meas):
+                    break
+                ex.X_hold = X_meas.copy()
+            else:
+                if t < ex.t_phase_end:
+                    P, V = self._transit_targets(ex, t)
+                    break
+                if ex.phase == 0:
+                    self._enter_transit(ex, t, X_meas, 1)
+                    if t < ex.t_phase_end:
+                        P, V = self._transit_targets(ex, t)
+                        break
+                ex.contacts = list(st.fingers)
+            ex.step_times.append((st.index, ex.t_step, t))
+            ex.step += 1
+            ex.entered = False
+            ex.routes = [[] for _ in range(self.num_fingers)]
+        state.get_mutable_discrete_state(self._xd_group).set_value(self._desired_vector(P, V))
+        state.get_mutable_discrete_state(self._progress_group).set_value(
+            [float(min(ex.step, len(self.steps))), float(ex.phase), s_ref, s_meas, float(ex.done)]
+        )
+        state.get_mutable_abstract_state(self._exec_index).set_value(ex)
+        return EventStatus.Succeeded()
+
+
+def default_finger_parks(scenario: Scenario, params: ControllerParams) -> np.ndarray:
+    """Starting finger positions: in a row above the object's start pose.
+
+    ``p_i = (x_0 + (i - (n - 1) / 2) w, y_top + park_distance)`` with ``w`` the object's width
+    over the number of fingers and ``y_top`` the top of the object at the start pose.
+    """
+    V = scenario.object.polygon.at(scenario.X_WO_start)
+    n = scenario.robot.fingers
+    width = float(V[:, 0].max() - V[:, 0].min())
+    x0 = float(np.mean([V[:, 0].max(), V[:, 0].min()]))
+    top = float(V[:, 1].max()) + params.park_distance
+    return np.array([[x0 + (i - (n - 1) / 2) * width / max(n, 1), top] for i in range(n)])
+
+
+__all__ = [
+    "ControllerParams",
+    "ExecutorState",
+    "ObjectContact",
+    "PlanController",
+    "ResolvedStep",
+    "advance_pose",
+    "default_finger_parks",
+    "motion_progress",
+    "resolve_plan",
+]

@@ -91,7 +91,7 @@ def inverse(X_AB: Pose) -> Pose:
 def wrap_angle(theta: float | np.ndarray) -> float | np.ndarray:
     """Wraps an angle to ``[-pi, pi)``.
 
-    >>> round(wrap_angle(3 * math.pi / 2), 12) == round(-math.pi / 2, 12)
+    >>> round(float(wrap_angle(3 * math.pi / 2)), 12) == round(-math.pi / 2, 12)
     True
     """
     return (np.asarray(theta) + math.pi) % (2 * math.pi) - math.pi
@@ -169,7 +169,11 @@ def polygon_validity_reason(vertices: np.ndarray, tol: float = 1e-12) -> str | N
         return f"vertices v{i} and v{(i + 1) % n} coincide"
     area = signed_area(v)
     if abs(area) <= tol * scale * scale:
-        return "polygon has zero area"
+        # Zero signed area: all on one line, or a loop whose lobes cancel (a symmetric bow tie).
+        spread = cross2(v[None, :, :] - v[:, None, :], v[None, None, 0] - v[:, None, :])
+        if np.max(np.abs(spread)) <= tol * scale * scale:
+            return "polygon has zero area"
+        return "polygon is self-intersecting"
     turns = cross2(edges, np.roll(edges, -1, axis=0))
     # Total turning of a simple convex polygon is exactly 2*pi; a star or a loop winds more.
     angles = np.arctan2(turns, np.sum(edges * np.roll(edges, -1, axis=0), axis=1))

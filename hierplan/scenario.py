@@ -256,7 +256,12 @@ class _Checker:
         if integer and not (isinstance(value, int) or float(value).is_integer()):
             self.add(where, f"must be an integer, got {value!r}")
             return None
-        if not math.isfinite(value):
+        try:
+            finite = math.isfinite(value)
+        except OverflowError:  # an integer beyond the float range
+            self.add(where, "must be finite, got an integer too large for a float")
+            return None
+        if not finite:
             self.add(where, f"must be finite, got {value!r}")
             return None
         if low is not None and (value < low or (value == low and not low_inclusive)):
@@ -355,7 +360,7 @@ def parse_scenario(data: Any, file: str = "<string>", check_physics: bool = True
         raise ScenarioError(ck.problems)
 
     name = top.get("name")
-    if "name" in top and (not isinstance(name, str) or not NAME_PATTERN.match(name)):
+    if "name" in top and (not isinstance(name, str) or not NAME_PATTERN.fullmatch(name)):
         ck.add("name", f"must match [a-z0-9_-]+, got {name!r}")
     description = top.get("description", "")
     if not isinstance(description, str):
@@ -380,12 +385,13 @@ def parse_scenario(data: Any, file: str = "<string>", check_physics: bool = True
                 obj = ObjectSpec(poly, float(mass))
 
     obstacles: list[Obstacle] = []
+    declared: set[str] = set()  # well-formed obstacle names, even if the obstacle is invalid
     if "obstacles" in top:
         lst = top["obstacles"]
         if not isinstance(lst, list) or not lst:
             ck.add("obstacles", f"must be a non-empty list of obstacles, got {_kind(lst)}")
         else:
-            seen: set[str] = set()
+            seen = declared
             for i, item in enumerate(lst):
                 w = f"obstacles[{i}]"
                 m = ck.mapping(item, w, _OBSTACLE_KEYS)
@@ -393,7 +399,7 @@ def parse_scenario(data: Any, file: str = "<string>", check_physics: bool = True
                     continue
                 oname = m.get("name")
                 if "name" in m:
-                    if not isinstance(oname, str) or not OBSTACLE_NAME_PATTERN.match(oname):
+                    if not isinstance(oname, str) or not OBSTACLE_NAME_PATTERN.fullmatch(oname):
                         ck.add(f"{w}.name", f"must match [A-Za-z0-9_-]+, got {oname!r}")
                         oname = None
                     elif oname in seen:
@@ -473,9 +479,14 @@ def parse_scenario(data: Any, file: str = "<string>", check_physics: bool = True
                     if m is None or any(k not in m for k in _PC_KEYS):
                         continue
                     oname = m["obstacle"]
-                    if oname not in by_name:
+                    if not isinstance(oname, str):
+                        ck.add(f"{wj}.obstacle", f"must be an obstacle name, got {_kind(oname)}")
+                        continue
+                    if oname not in declared:
                         ck.add(f"{wj}.obstacle", f"no obstacle named {oname!r}")
                         continue
+                    if oname not in by_name:
+                        continue  # the obstacle itself is invalid and reported as such
                     fo = _feature(
                         ck, m["object"], f"{wj}.object", obj.polygon if obj else None, "the object"
                     )
@@ -571,10 +582,25 @@ def load_scenario(path: str | Path, check_physics: bool = True) -> Scenario:
     return loads_scenario(text, file, check_physics)
 
 
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, also reading ``1e-3`` and ``2E5`` as floats (as YAML 1.2 does).
+
+    PyYAML follows YAML 1.1, where a float needs a dot and a signed exponent, so ``1e-3`` would
+    be the string ``"1e-3"``.
+    """
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
 def loads_scenario(text: str, file: str = "<string>", check_physics: bool = True) -> Scenario:
     """Parses and validates a scenario from YAML text."""
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""

@@ -1,0 +1,46 @@
+"""Shared fixtures and the hypothesis profile of the test suite.
+
+Hypothesis runs derandomized (the same examples on every run and machine) with no example
+database, so a failure reproduces from the test alone.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+from hierplan.scenario import Scenario, load_scenario
+
+settings.register_profile(
+    "hierplan",
+    derandomize=True,
+    database=None,
+    deadline=None,
+    max_examples=100,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.load_profile("hierplan")
+
+REPO = Path(__file__).resolve().parents[1]
+MODELS = REPO / "models"
+BROKEN = REPO / "tests" / "scenarios" / "broken"
+
+
+@pytest.fixture(scope="session")
+def repo() -> Path:
+    """The top of the checkout."""
+    return REPO
+
+
+@pytest.fixture(scope="session")
+def tumble() -> Scenario:
+    """The paper's Fig. 9 scenario, geometry only (no static-stability QP at load)."""
+    return load_scenario(MODELS / "tumble.yaml", check_physics=False)
+
+
+@pytest.fixture(scope="session")
+def shelf() -> Scenario:
+    """The paper's Fig. 10 scenario, geometry only (no static-stability QP at load)."""
+    return load_scenario(MODELS / "shelf.yaml", check_physics=False)

@@ -1,0 +1,1 @@
+# a document with nothing but this comment

@@ -1,0 +1,3 @@
+# the document is a list, not a mapping
+- name: corpus
+- object: {}

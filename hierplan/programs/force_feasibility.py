@@ -136,6 +136,10 @@ class ForceContact:
             object.__setattr__(self, "slide_dir_W", np.sign(st) * self.t_W)
         elif self.slide_dir_W is not None:
             raise ValueError(f"contact {self.name!r}: slide_dir_W is only for sliding contacts")
+        # Plain floats for the program builders' fast path.
+        row = (float(p[0]), float(p[1]), float(n[0]), float(n[1]), self.mu, self.slide_sign)
+        object.__setattr__(self, "_row", row)
+        object.__setattr__(self, "_key", (self.kind == "finger", self.mode))
 
     @property
     def t_W(self) -> np.ndarray:
@@ -259,14 +263,48 @@ class _Pattern:
     k_bounded: bool = True
 
 
-def _pattern_of(
-    contacts: Sequence[ForceContact], max_force: float | None, motion: bool
-) -> _Pattern:
-    return _Pattern(
-        tuple((c.kind == "finger", c.mode) for c in contacts),
-        motion,
-        max_force is not None and any(c.kind == "finger" for c in contacts),
-    )
+class _Layout:
+    """Index arrays and preallocated coefficient matrices of one program pattern.
+
+    ``B`` stacks, over the decision vector ``x = (f, k)``: the equilibrium rows (3), the sliding
+    rows, the friction rows and the ``-f_n <= 0`` rows; ``B x - b`` is zero on the first two
+    groups and non-positive on the last two at a solution. ``E`` (equilibrium and sliding) and
+    ``A_le`` (friction and unilateral, over ``f``) are views of it, rewritten in place by
+    :func:`_set_data` and copied into the bindings.
+    """
+
+    def __init__(self, pattern: _Pattern) -> None:
+        n = len(pattern.contacts)
+        modes = [m for _, m in pattern.contacts]
+        self.n = n
+        self.nv = 2 * n + int(pattern.motion)
+        self.stick = np.array([i for i, m in enumerate(modes) if m == "sticking"], dtype=int)
+        self.slide = np.array([i for i, m in enumerate(modes) if m == "sliding"], dtype=int)
+        self.fingers = np.array([i for i, (fg, _) in enumerate(pattern.contacts) if fg], int)
+        self.finger_list = [int(i) for i in self.fingers]
+        ns, nk = len(self.slide), len(self.stick)
+        self.ns = ns
+        self.B = np.zeros((3 + ns + 2 * nk + n, self.nv))
+        self.b = np.zeros(3 + ns + 2 * nk + n)
+        self.E = self.B[: 3 + ns]
+        self.e = self.b[: 3 + ns]
+        self.A_le = self.B[3 + ns :, : 2 * n]
+        rows = np.arange(ns)
+        self.E[3 + rows, 2 * self.slide + 1] = 1.0
+        self.slide_at = (3 + rows, 2 * self.slide)
+        j = np.arange(nk)
+        self.A_le[2 * j, 2 * self.stick + 1] = 1.0
+        self.A_le[2 * j + 1, 2 * self.stick + 1] = -1.0
+        self.fric_at = (np.concatenate([2 * j, 2 * j + 1]), np.tile(2 * self.stick, 2))
+        self.A_le[2 * nk + np.arange(n), 2 * np.arange(n)] = -1.0
+        self.fric_lb = np.full(2 * nk, -np.inf)
+        self.fric_ub = np.zeros(2 * nk)
+        self.stick_list = [int(i) for i in self.stick]
+        self.slide_list = [int(i) for i in self.slide]
+        self.mu_stick: tuple[float, ...] | None = None
+        self.mu_slide: tuple[float, ...] | None = None
+        self.N = np.zeros((n, 2))
+        self.T = np.zeros((n, 2))
 
 
 @dataclass(eq=False)
@@ -300,16 +338,8 @@ class ForceProgram:
     direction: np.ndarray | None
     k_min: float | None
     pattern: _Pattern = field(repr=False)
-    # Numeric copies of the constraint data, for residuals (rows in binding order).
-    _A_eq: np.ndarray = field(repr=False, default=None)
-    _b_eq: np.ndarray = field(repr=False, default=None)
-    _A_fric: np.ndarray = field(repr=False, default=None)
-    _A_slide: np.ndarray = field(repr=False, default=None)
-    _fingers: np.ndarray = field(repr=False, default=None)
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        return tuple(c.name for c in self.contacts)
+    _layout: _Layout = field(repr=False, default=None)
+    names: tuple[str, ...] = ()
 
     @property
     def num_contacts(self) -> int:
@@ -317,71 +347,53 @@ class ForceProgram:
 
     def residuals(self, x: np.ndarray) -> tuple[float, float, float]:
         """The ``(equilibrium, friction, bound)`` residuals of ``x``, as in ForceSolution."""
-        n = self.num_contacts
-        eq = (
-            float(np.max(np.abs(self._A_eq @ x - self._b_eq)))
-            if self._A_eq.shape[1]
-            else float(np.max(np.abs(self._b_eq)))
-        )
-        fx = x[: 2 * n]
-        fric = 0.0
-        if n:
-            fric = max(fric, float(np.max(-fx[0::2])))
-        if self._A_fric.shape[0]:
-            fric = max(fric, float(np.max(self._A_fric @ fx)))
-        if self._A_slide.shape[0]:
-            fric = max(fric, float(np.max(np.abs(self._A_slide @ fx))))
+        L = self._layout
+        v = (L.B @ x - L.b).tolist()
+        if not math.isfinite(sum(v) + sum(x.tolist())):
+            return math.inf, math.inf, math.inf
+        eq = max(abs(v[0]), abs(v[1]), abs(v[2]))
+        fric = max(v[3 + L.ns :], default=0.0)
+        if L.ns:
+            fric = max(fric, max(abs(r) for r in v[3 : 3 + L.ns]))
+        fric = max(fric, 0.0)
         bound = 0.0
-        if self.pattern.bounded and len(self._fingers):
-            F = fx.reshape(n, 2)[self._fingers]
-            bound = max(bound, float(np.max(np.hypot(F[:, 0], F[:, 1]))) - self.max_force)
+        if self.pattern.bounded:
+            xs = x.tolist()
+            top = max(math.hypot(xs[2 * i], xs[2 * i + 1]) for i in L.finger_list)
+            bound = max(top - self.max_force, 0.0)
         if self.pattern.motion and self.pattern.k_bounded:
-            bound = max(bound, self.k_min - float(x[2 * n]))
+            bound = max(bound, self.k_min - float(x[2 * L.n]))
         return eq, fric, bound
 
     def decode(self, result: MathematicalProgramResult) -> ForceSolution:
         """The :class:`ForceSolution` of a result of solving :attr:`prog`.
 
-        Feasible iff the solver reports success (or an inaccurate success) *and* the decoded
-        forces meet ``EQUILIBRIUM_TOL`` and ``CONE_TOL``; infeasible iff Clarabel reports
+        Feasible iff the solver reports success (or Clarabel's ``AlmostSolved``) *and* the
+        decoded forces meet ``EQUILIBRIUM_TOL`` and ``CONE_TOL``; infeasible iff Clarabel reports
         (almost) primal infeasibility; otherwise a numerical failure.
         """
         details = result.get_solver_details()
-        return self._decode(
-            result.get_x_val(), result.is_success(), details.status, details.solve_time
-        )
+        status, solve_time = details.status, details.solve_time
+        return self._decode(result.get_x_val(), result.is_success(), status, solve_time)
 
     def _decode(
-        self,
-        x: np.ndarray,
-        success: bool,
-        solver_status: str,
-        solve_time: float,
+        self, x: np.ndarray, success: bool, solver_status: str, solve_time: float
     ) -> ForceSolution:
-        n = self.num_contacts
+        L = self._layout
+        n = L.n
         names = self.names
         eq, fric, bound = self.residuals(x)
         accurate = eq <= EQUILIBRIUM_TOL and fric <= CONE_TOL and bound <= CONE_TOL
-        almost = solver_status.startswith("Almost") and "Infeasible" not in solver_status
-        if (success or almost) and accurate and np.all(np.isfinite(x)):
-            f_C = x[: 2 * n].reshape(n, 2).copy()
-            f_W = self._to_world(f_C)
+        almost = solver_status == "AlmostSolved"
+        if (success or almost) and accurate and math.isfinite(eq + fric + bound):
+            f_C = x[: 2 * n].reshape(n, 2)
+            f_W = f_C[:, :1] * L.N + f_C[:, 1:] * L.T
             k = float(x[2 * n]) if self.pattern.motion else None
+            cost = float(x[: 2 * n] @ x[: 2 * n])
             return ForceSolution(
-                True,
-                "feasible",
-                "",
-                names,
-                f_C,
-                f_W,
-                k,
-                float(f_C.ravel() @ f_C.ravel()),
-                eq,
-                fric,
-                bound,
-                solver_status,
-                solve_time,
-            )
+                True, "feasible", "", names, f_C, f_W, k, cost, eq, fric, bound,
+                solver_status, solve_time,
+            )  # fmt: skip
         if solver_status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
             status: SolutionStatus = "infeasible"
             reason = f"the constraints admit no forces (Clarabel: {solver_status})"
@@ -396,26 +408,11 @@ class ForceProgram:
             status = "numerical_failure"
             reason = f"Clarabel stopped without a solution: {solver_status}"
         nan = np.full((n, 2), np.nan)
+        k_nan = math.nan if self.pattern.motion else None
         return ForceSolution(
-            False,
-            status,
-            reason,
-            names,
-            nan,
-            nan.copy(),
-            math.nan if self.pattern.motion else None,
-            math.nan,
-            eq,
-            fric,
-            bound,
-            solver_status,
-            solve_time,
-        )
-
-    def _to_world(self, f_C: np.ndarray) -> np.ndarray:
-        N = np.array([c.n_W for c in self.contacts]).reshape(-1, 2)
-        T = np.column_stack([-N[:, 1], N[:, 0]])
-        return f_C[:, :1] * N + f_C[:, 1:] * T
+            False, status, reason, names, nan, nan.copy(), k_nan, math.nan, eq, fric, bound,
+            solver_status, solve_time,
+        )  # fmt: skip
 
 
 def _validate(
@@ -426,18 +423,19 @@ def _validate(
     max_force: float | None,
     direction: np.ndarray | None,
     k_min: float | None,
-) -> tuple[np.ndarray, np.ndarray | None, float | None]:
+) -> tuple[np.ndarray, np.ndarray | None, float | None, _Pattern]:
+    """Checks the input; returns ``p_WCm`` and ``direction`` as arrays, ``k_min`` and the
+    program pattern."""
     if not all(isinstance(c, ForceContact) for c in contacts):
         raise TypeError("contacts must be ForceContact instances")
-    names = [c.name for c in contacts]
-    if len(set(names)) != len(names):
-        raise ValueError(f"contact names must be unique, got {names}")
+    if len({c.name for c in contacts}) != len(contacts):
+        raise ValueError(f"contact names must be unique, got {[c.name for c in contacts]}")
     if not (math.isfinite(mass) and mass > 0.0):
         raise ValueError(f"mass must be finite and > 0, got {mass!r}")
     if not (math.isfinite(gravity) and gravity >= 0.0):
         raise ValueError(f"gravity must be finite and >= 0 (it acts along -y), got {gravity!r}")
-    c = np.asarray(p_WCm, dtype=float).reshape(-1)
-    if c.shape != (2,) or not np.all(np.isfinite(c)):
+    c = np.asarray(p_WCm, dtype=float)
+    if c.shape != (2,) or not math.isfinite(c[0] + c[1]):
         raise ValueError(f"p_WCm must be 2 finite numbers, got {p_WCm!r}")
     if max_force is not None and not (max_force > 0.0):
         raise ValueError(f"max_force must be > 0 or None (unbounded), got {max_force!r}")
@@ -452,12 +450,15 @@ def _validate(
             raise ValueError(
                 f"k_min must be finite and > 0, got {k_min!r} (pass it if gravity is 0)"
             )
-    return c, d, k_min
+    keys = tuple(x._key for x in contacts)
+    bounded = max_force is not None and any(fg for fg, _ in keys)
+    return c, d, k_min, _Pattern(keys, d is not None, bounded)
 
 
 def _structure(pattern: _Pattern, names: Sequence[str]) -> ForceProgram:
-    """A program with the pattern's structure and placeholder coefficients."""
-    n = len(pattern.contacts)
+    """A program with the pattern's structure; coefficients are set by :func:`_set_data`."""
+    L = _Layout(pattern)
+    n = L.n
     prog = MathematicalProgram()
     # One vector, so that the decision-variable order is (f_n_0, f_t_0, f_n_1, ...).
     fv = prog.NewContinuousVariables(2 * n, "f")
@@ -469,61 +470,44 @@ def _structure(pattern: _Pattern, names: Sequence[str]) -> ForceProgram:
     if n:
         cost = prog.AddQuadraticCost(2.0 * np.eye(2 * n), np.zeros(2 * n), fv, is_convex=True)
         cost.evaluator().set_description("min f^T f")
-    if len(xv):
-        b = prog.AddLinearEqualityConstraint(np.ones((3, len(xv))), np.zeros(3), xv)
+    if L.nv:
+        b = prog.AddLinearEqualityConstraint(np.ones((3, L.nv)), np.zeros(3), xv)
         b.evaluator().set_description("equilibrium: net wrench + gravity = k d (fx, fy, torque)")
         bindings["equilibrium"].append(b)
     if n:
         b = prog.AddBoundingBoxConstraint(0.0, np.inf, f[:, 0])
         b.evaluator().set_description("unilateral: f_n >= 0 at " + ",".join(names))
         bindings["unilateral"].append(b)
-    stick = [i for i, (_, m) in enumerate(pattern.contacts) if m == "sticking"]
-    slide = [i for i, (_, m) in enumerate(pattern.contacts) if m == "sliding"]
-    if stick:
-        rows = 2 * len(stick)
-        b = prog.AddLinearConstraint(
-            np.ones((rows, 2 * n)), np.full(rows, -np.inf), np.zeros(rows), fv
-        )
+    if len(L.stick):
+        rows = 2 * len(L.stick)
+        b = prog.AddLinearConstraint(np.ones((rows, 2 * n)), L.fric_lb, L.fric_ub, fv)
         b.evaluator().set_description(
-            "friction: +-f_t - mu f_n <= 0 at " + ",".join(names[i] for i in stick)
+            "friction: +-f_t - mu f_n <= 0 at " + ",".join(names[i] for i in L.stick)
         )
         bindings["friction"].append(b)
-    if slide:
-        b = prog.AddLinearEqualityConstraint(np.ones((len(slide), 2 * n)), np.zeros(len(slide)), fv)
+    if len(L.slide):
+        ns = len(L.slide)
+        b = prog.AddLinearEqualityConstraint(np.ones((ns, 2 * n)), np.zeros(ns), fv)
         b.evaluator().set_description(
-            "sliding: f_t + s mu f_n = 0 at " + ",".join(names[i] for i in slide)
+            "sliding: f_t + s mu f_n = 0 at " + ",".join(names[i] for i in L.slide)
         )
         bindings["sliding"].append(b)
     if pattern.bounded:
-        for i, (finger, _) in enumerate(pattern.contacts):
-            if finger:
-                b = prog.AddLorentzConeConstraint(_LORENTZ_A, np.array([1.0, 0.0, 0.0]), f[i])
-                b.evaluator().set_description(f"finger_bound: |f| <= max_force at {names[i]}")
-                bindings["finger_bound"].append(b)
+        for i in L.fingers:
+            b = prog.AddLorentzConeConstraint(_LORENTZ_A, np.array([1.0, 0.0, 0.0]), f[i])
+            b.evaluator().set_description(f"finger_bound: |f| <= max_force at {names[i]}")
+            bindings["finger_bound"].append(b)
     if pattern.motion and pattern.k_bounded:
         b = prog.AddBoundingBoxConstraint(0.0, np.inf, k)
         b.evaluator().set_description("k_min: k >= k_min")
         bindings["k_min"].append(b)
-    fingers = np.array([i for i, (fg, _) in enumerate(pattern.contacts) if fg], dtype=int)
     return ForceProgram(
-        prog,
-        f,
-        k,
-        bindings,
-        cost,
-        (),
-        0.0,
-        0.0,
-        np.zeros(2),
-        None,
-        None,
-        None,
-        pattern,
-        _fingers=fingers,
+        prog, f, k, bindings, cost, (), 0.0, 0.0, np.zeros(2), None, None, None, pattern, L
     )
 
 
 _LORENTZ_A = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+_PERP = np.array([-1.0, 1.0])  # [n_y, n_x] * _PERP = t
 
 
 def _set_data(
@@ -536,45 +520,45 @@ def _set_data(
     direction: np.ndarray | None,
     k_min: float | None,
 ) -> None:
-    """Writes the problem data into the coefficients of ``h``'s bindings (same pattern)."""
-    n = len(contacts)
-    P = np.array([c.p_W for c in contacts]).reshape(n, 2)
-    N = np.array([c.n_W for c in contacts]).reshape(n, 2)
-    mu = np.array([c.mu for c in contacts])
-    R = P - p_WCm
-    # G: column 2i is the wrench of a unit normal force at contact i, column 2i+1 of a unit
-    # tangential force (t = [-n_y, n_x]); r x n = r_x n_y - r_y n_x, r x t = r . n.
-    G = np.empty((3, 2 * n))
-    G[0, 0::2] = N[:, 0]
-    G[1, 0::2] = N[:, 1]
-    G[0, 1::2] = -N[:, 1]
-    G[1, 1::2] = N[:, 0]
-    G[2, 0::2] = R[:, 0] * N[:, 1] - R[:, 1] * N[:, 0]
-    G[2, 1::2] = R[:, 0] * N[:, 0] + R[:, 1] * N[:, 1]
-    b_eq = np.array([0.0, mass * gravity, 0.0])
-    A_eq = np.hstack([G, -direction.reshape(3, 1)]) if h.pattern.motion else G
-    if h.bindings["equilibrium"]:
-        h.bindings["equilibrium"][0].evaluator().UpdateCoefficients(A_eq, b_eq)
-    modes = [m for _, m in h.pattern.contacts]
-    stick = [i for i, m in enumerate(modes) if m == "sticking"]
-    A_fric = np.zeros((2 * len(stick), 2 * n))
-    for j, i in enumerate(stick):
-        A_fric[2 * j, 2 * i] = -mu[i]
-        A_fric[2 * j, 2 * i + 1] = 1.0
-        A_fric[2 * j + 1, 2 * i] = -mu[i]
-        A_fric[2 * j + 1, 2 * i + 1] = -1.0
-    if stick:
-        rows = 2 * len(stick)
-        h.bindings["friction"][0].evaluator().UpdateCoefficients(
-            A_fric, np.full(rows, -np.inf), np.zeros(rows)
-        )
-    slide = [i for i, m in enumerate(modes) if m == "sliding"]
-    A_slide = np.zeros((len(slide), 2 * n))
-    for j, i in enumerate(slide):
-        A_slide[j, 2 * i] = contacts[i].slide_sign * mu[i]
-        A_slide[j, 2 * i + 1] = 1.0
-    if slide:
-        h.bindings["sliding"][0].evaluator().UpdateCoefficients(A_slide, np.zeros(len(slide)))
+    """Writes the problem data into the coefficients of ``h``'s bindings (same pattern).
+
+    Coefficients that did not change since the last call (friction, bounds) are not rewritten.
+    """
+    L = h._layout
+    n = L.n
+    rows = [c._row for c in contacts]
+    if n:
+        D = np.array(rows)
+        N = D[:, 2:4]
+        L.N = N
+        L.T = N[:, ::-1] * _PERP
+        R = D[:, :2] - p_WCm
+        # Column 2i of E is the wrench of a unit normal force at contact i, column 2i+1 of a unit
+        # tangential force (t = [-n_y, n_x]); r x n = r_x n_y - r_y n_x and r x t = r . n.
+        E = L.E
+        E[:2, 0 : 2 * n : 2] = N.T
+        E[:2, 1 : 2 * n : 2] = L.T.T
+        E[2, 0 : 2 * n : 2] = R[:, 0] * N[:, 1] - R[:, 1] * N[:, 0]
+        E[2, 1 : 2 * n : 2] = (R * N).sum(axis=1)
+    if h.pattern.motion:
+        L.E[:3, 2 * n] = -direction
+    L.e[1] = mass * gravity
+    if L.nv:
+        h.bindings["equilibrium"][0].evaluator().UpdateCoefficients(L.E[:3], L.e[:3])
+    if len(L.stick):
+        m = tuple(rows[i][4] for i in L.stick_list)
+        if m != L.mu_stick:
+            L.A_le[L.fric_at] = -np.array(m + m)
+            h.bindings["friction"][0].evaluator().UpdateCoefficients(
+                L.A_le[: 2 * len(L.stick)], L.fric_lb, L.fric_ub
+            )
+            L.mu_stick = m
+    if len(L.slide):
+        m = tuple(rows[i][4] * rows[i][5] for i in L.slide_list)
+        if m != L.mu_slide:
+            L.E[L.slide_at] = m
+            h.bindings["sliding"][0].evaluator().UpdateCoefficients(L.E[3:, : 2 * n], L.e[3:])
+            L.mu_slide = m
     if h.pattern.bounded and max_force != h.max_force:
         b = np.array([max_force, 0.0, 0.0])
         for bnd in h.bindings["finger_bound"]:
@@ -582,9 +566,9 @@ def _set_data(
     if h.bindings["k_min"] and k_min != h.k_min:
         h.bindings["k_min"][0].evaluator().set_bounds([k_min], [np.inf])
     h.contacts = tuple(contacts)
+    h.names = tuple(c.name for c in contacts)
     h.mass, h.gravity, h.p_WCm = mass, gravity, p_WCm
     h.max_force, h.direction, h.k_min = max_force, direction, k_min
-    h._A_eq, h._b_eq, h._A_fric, h._A_slide = A_eq, b_eq, A_fric, A_slide
 
 
 def _build(
@@ -597,8 +581,8 @@ def _build(
     k_min: float | None,
     pattern: _Pattern | None = None,
 ) -> ForceProgram:
-    c, d, k_min = _validate(contacts, mass, gravity, p_WCm, max_force, direction, k_min)
-    pattern = pattern or _pattern_of(contacts, max_force, d is not None)
+    c, d, k_min, default = _validate(contacts, mass, gravity, p_WCm, max_force, direction, k_min)
+    pattern = pattern or default
     h = _structure(pattern, [x.name for x in contacts])
     _set_data(h, contacts, float(mass), float(gravity), c, max_force, d, k_min)
     return h
@@ -741,12 +725,12 @@ def diagnose_infeasibility(handle: ForceProgram) -> str:
     if h.pattern.bounded:
         s = _solve_raw(_relaxed(h, "finger_bound"))
         if s.feasible:
-            F = s.f_W[h._fingers]
+            F = s.f_W[h._layout.fingers]
             mags = np.hypot(F[:, 0], F[:, 1])
             j = int(np.argmax(mags))
             found.append(
                 f"finger_bound: without it the minimum-norm forces need {mags[j]:.4g} N at "
-                f"{h.names[h._fingers[j]]} > max_force {h.max_force:g} N"
+                f"{h.names[h._layout.fingers[j]]} > max_force {h.max_force:g} N"
             )
     if h.pattern.motion:
         s = _solve_raw(_relaxed(h, "k_min"))
@@ -837,8 +821,9 @@ class ForceFeasibilitySolver:
 
     def _run(self, contacts, mass, gravity, p_WCm, max_force, direction, k_min) -> ForceSolution:
         t0 = time.perf_counter()
-        c, d, k_min = _validate(contacts, mass, gravity, p_WCm, max_force, direction, k_min)
-        pattern = _pattern_of(contacts, max_force, d is not None)
+        c, d, k_min, pattern = _validate(
+            contacts, mass, gravity, p_WCm, max_force, direction, k_min
+        )
         h = self._cache.get(pattern)
         if h is None:
             h = _structure(pattern, [x.name for x in contacts])

@@ -125,6 +125,10 @@ def test_constraint_counts(n_fingers, modes, motion):
     assert len(h.bindings["sliding"]) == (n_slide > 0)
     assert len(h.bindings["k_min"]) == int(motion)
     assert h.names == tuple(c.name for c in contacts)
+    # Every binding's description starts with its role (what infeasibility reports quote).
+    for role, bindings in h.bindings.items():
+        for b in bindings:
+            assert b.evaluator().get_description().startswith(role)
 
 
 def test_unbounded_fingers_have_no_cone():
@@ -368,6 +372,22 @@ def test_tumble_about_corner_with_one_finger(tumble, p, n, feasible):
         assert -(r[0] * sol.f_W[0, 1] - r[1] * sol.f_W[0, 0]) > W * HALF_W
     else:
         assert sol.status == "infeasible"
+
+
+def test_unpushed_sliding_box_cannot_move_and_diagnosis_gives_k():
+    # No finger: sliding friction alone accelerates the box against the slip, k = -mu W.
+    mu = 0.3
+    contacts = table_contacts(mu, "sliding", [1.0, 0.0])
+    sol = solve(build_motion_program(contacts, M, G, CM, None, [1.0, 0.0, 0.0]))
+    assert sol.status == "infeasible"
+    assert f"k_min: the contacts balance the wrench only with k = {-mu * W:.4g}" in sol.reason
+
+
+def test_penetrating_motion_is_rejected(tumble):
+    X0 = tumble.X_WO_start
+    down = translation(X0, X0 + np.array([0.0, -0.01, 0.0]))
+    with pytest.raises(ValueError, match="penetrate"):
+        environment_force_contacts(tumble, X0, detect_contact_state(tumble, X0), down)
 
 
 def test_translation_contacts_slide_with_velocity(tumble):

@@ -35,7 +35,6 @@ planned force.
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -341,6 +340,65 @@ def finger_point(X: Pose, c: ObjectContact, offset_normal: float) -> np.ndarray:
     return transform_points(X, c.p_O + offset_normal * c.n_O)
 
 
+def hold_point(X: Pose, c: ObjectContact, rho: float, delta: float) -> np.ndarray:
+    """Where a finger holding contact ``c`` with its planned force is commanded:
+    ``X * (c_O + rho n_O) + delta f``."""
+    return finger_point(X, c, rho) + delta * rotate_vectors(X[2], c.f_O)
+
+
+def arrive_route(
+    scenario: Scenario,
+    params: ControllerParams,
+    rho: float,
+    delta: float,
+    t: float,
+    start: np.ndarray,
+    X: Pose,
+    c: ObjectContact,
+) -> list[TimedPath]:
+    """Timed paths of a finger from ``start`` to contact ``c`` of the object at ``X``.
+
+    Around the object (and, where possible, the obstacles) to ``clearance`` off the contact
+    along the outward normal at ``finger_speed``, then along the normal to the hold point at
+    ``approach_speed``.
+    """
+    pre = finger_point(X, c, rho + params.clearance)
+    around = finger_route(
+        start,
+        pre,
+        scenario.object.polygon.at(X),
+        [o.polygon.vertices for o in scenario.obstacles],
+        rho + 0.999 * params.clearance,
+        rho + 0.5 * params.clearance,
+    )
+    press = hold_point(X, c, rho, delta)
+    return concatenate(
+        [
+            TimedPath(around, t, params.finger_speed),
+            TimedPath(np.array([pre, press]), 0.0, params.approach_speed),
+        ]
+    )
+
+
+def leave_route(
+    params: ControllerParams, rho: float, delta: float, t: float, X: Pose, c: ObjectContact
+) -> tuple[list[TimedPath], np.ndarray]:
+    """Timed paths lifting a finger off contact ``c`` along the normal, and its park point.
+
+    To ``clearance`` at ``approach_speed``, then to ``park_distance`` at ``finger_speed``.
+    """
+    here = hold_point(X, c, rho, delta)
+    lift = finger_point(X, c, rho + params.clearance)
+    park = finger_point(X, c, rho + params.park_distance)
+    paths = concatenate(
+        [
+            TimedPath(np.array([here, lift]), t, params.approach_speed),
+            TimedPath(np.array([lift, park]), 0.0, params.finger_speed),
+        ]
+    )
+    return paths, park
+
+
 # -------------------------------------------------------------------------- the system
 
 
@@ -376,6 +434,27 @@ class ExecutorState:
     done: bool = False
     timeouts: list[int] = field(default_factory=list)
     step_times: list[tuple[int, float, float]] = field(default_factory=list)
+
+    def __deepcopy__(self, memo: dict) -> ExecutorState:
+        # Every element is immutable (frozen records, arrays that are replaced, never written),
+        # so copying the containers is a deep copy; Drake clones this state on every update.
+        return self.copy()
+
+    def copy(self) -> ExecutorState:
+        return ExecutorState(
+            self.step,
+            self.entered,
+            self.t_step,
+            self.phase,
+            self.t_phase_end,
+            self.X_hold,
+            list(self.contacts),
+            list(self.parks),
+            [list(r) for r in self.routes],
+            self.done,
+            list(self.timeouts),
+            list(self.step_times),
+        )
 
 
 class PlanController(LeafSystem):
@@ -464,48 +543,19 @@ class PlanController(LeafSystem):
         P = np.array([[x[a], x[b]] for a, b in self._q_fingers])
         return X, P
 
-    def _hold_point(self, X: Pose, c: ObjectContact, press: bool = True) -> np.ndarray:
-        p = finger_point(X, c, self.rho)
-        if press:
-            p = p + self.delta * rotate_vectors(X[2], c.f_O)
-        return p
+    def _hold_point(self, X: Pose, c: ObjectContact) -> np.ndarray:
+        return hold_point(X, c, self.rho, self.delta)
 
     # ---------------------------------------------------------------- transits
     def _arrive_route(
         self, t: float, start: np.ndarray, X: Pose, c: ObjectContact
     ) -> list[TimedPath]:
-        pre = finger_point(X, c, self.rho + self.params.clearance)
-        around = finger_route(
-            start,
-            pre,
-            self.scenario.object.polygon.at(X),
-            self._obstacles,
-            self.rho + 0.999 * self.params.clearance,
-            self.rho + 0.5 * self.params.clearance,
-        )
-        press = self._hold_point(X, c)
-        return concatenate(
-            [
-                TimedPath(around, t, self.params.finger_speed),
-                TimedPath(np.array([pre, press]), 0.0, self.params.approach_speed),
-            ]
-        )
+        return arrive_route(self.scenario, self.params, self.rho, self.delta, t, start, X, c)
 
     def _leave_route(
         self, t: float, X: Pose, c: ObjectContact
     ) -> tuple[list[TimedPath], np.ndarray]:
-        here = self._hold_point(X, c)
-        lift = finger_point(X, c, self.rho + self.params.clearance)
-        park = finger_point(X, c, self.rho + self.params.park_distance)
-        return (
-            concatenate(
-                [
-                    TimedPath(np.array([here, lift]), t, self.params.approach_speed),
-                    TimedPath(np.array([lift, park]), 0.0, self.params.finger_speed),
-                ]
-            ),
-            park,
-        )
+        return leave_route(self.params, self.rho, self.delta, t, X, c)
 
     def _enter_transit(self, ex: ExecutorState, t: float, X_meas: Pose, phase: int) -> None:
         st = self.steps[ex.step]
@@ -601,12 +651,7 @@ class PlanController(LeafSystem):
     # ------------------------------------------------------------------ update
     def _update(self, context: Context, state: State) -> EventStatus:
         t = context.get_time()
-        ex = copy.copy(self.executor_state(context))
-        ex.contacts = list(ex.contacts)
-        ex.parks = list(ex.parks)
-        ex.routes = list(ex.routes)
-        ex.timeouts = list(ex.timeouts)
-        ex.step_times = list(ex.step_times)
+        ex = self.executor_state(context).copy()
         X_meas, _ = self.measured(context)
         s_ref = s_meas = 0.0
         P = np.array(ex.parks)
@@ -675,6 +720,9 @@ __all__ = [
     "PlanController",
     "ResolvedStep",
     "advance_pose",
+    "arrive_route",
+    "hold_point",
+    "leave_route",
     "default_finger_parks",
     "motion_progress",
     "resolve_plan",

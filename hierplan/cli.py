@@ -144,6 +144,26 @@ def cmd_show(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# ------------------------------------------------------------------- plan, check, bench
+
+
+def _check_arguments(p: argparse.ArgumentParser) -> None:
+    from hierplan.plan_cli import add_check_arguments
+
+    add_check_arguments(p)
+
+
+@command(
+    "check",
+    "re-verify a plan file independently; exit 0 if valid, 1 if not, 2 on bad input",
+    _check_arguments,
+)
+def cmd_check(args: argparse.Namespace) -> int:
+    from hierplan.plan_cli import run_check
+
+    return run_check(args)
+
+
 # ---------------------------------------------------------------------------------- main
 
 

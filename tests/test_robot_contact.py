@@ -555,3 +555,16 @@ def test_robot_contact_space_classes(tumble):
                 assert cells[a][0] != "one_hand" and cells[0][b] != "one_hand"
     flat = {cls for row in cells for cls in row}
     assert {"one_hand", "inaccessible", "unstable"} <= flat
+
+
+def test_rcg_figure_png(tumble):
+    from hierplan.viz.rcg_figure import class_grid, rcg_png
+
+    poses, _ = tumble_path(tumble, 4)
+    png = rcg_png(tumble, poses[2].pose, poses[2].state, 12, dpi=40)
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 1000
+    space = robot_contact_space(tumble, poses[2].pose, poses[2].state, 12)
+    grid = class_grid(space)
+    assert grid.shape == (13, 13)
+    # grid[c2][c1]: the transpose of cells[c1][c2]; the pair space is symmetric.
+    np.testing.assert_array_equal(grid, grid.T)

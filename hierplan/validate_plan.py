@@ -16,8 +16,8 @@ to read the scenario, and :mod:`hierplan.plan`, which is plain data). What it ch
   ``omega x (p_WO - pivot)`` and ``sign(dtheta)``, as in the paper).
 * **Forces.** Start and transit steps: static equilibrium, ``sum f + m g = 0`` and the torque
   about the centre of mass ``= 0``. Non-prehensile transfers: eq. (3), the net wrench with
-  gravity ``= k * direction`` with ``k > 0``, at the start pose. Prehensile transfers: only in
-  the free state, no environment forces, the fingers alone in static equilibrium and in
+  gravity ``= k * direction`` with ``k > 0``, at the start pose. Prehensile transfers: they
+  start in the free state (and may end touching, e.g. placing), no environment forces, the fingers alone in static equilibrium and in
   frictional force closure. Residuals are compared with ``equilibrium`` times the force scale
   ``max(m g, max |f_i|)`` (times the object's radius for torques).
 * **Friction cones.** Fingers: ``mu = robot.friction`` about the inward normal of their edge.
@@ -626,13 +626,12 @@ class _Validator:
         self.check_forces(i, step, X0, prev.X_WO)
 
     def check_prehensile(self, i: int, prev: PlanStep, step: PlanStep, X0: np.ndarray) -> None:
-        for k, st in ((i - 1, prev), (i, step)):
-            if self.plan.contact_states[st.contact_state]:
-                self.bad(
-                    i,
-                    "prehensile",
-                    f"a prehensile move must stay in the free state (step {k} is not free)",
-                )
+        if self.plan.contact_states[prev.contact_state]:
+            self.bad(
+                i,
+                "prehensile",
+                f"a prehensile move must start in the free state (step {i - 1} is not free)",
+            )
         if step.environment:
             self.bad(i, "prehensile", "a prehensile move has no environment forces")
         fingers = [f for f in step.fingers if f is not None]

@@ -269,10 +269,16 @@ def test_prehensile_rules():
     assert "prehensile" in _checks(report, 3)
     assert any("force closure" in v.message for v in report.violations)
     scenario, d = grasp_plan()
+    # setting the box down as a prehensile move (it starts free): the forces, made for eq. (3)
+    # with k = 0.21 downwards, do not hold it statically
     d["steps"][5]["motion"] = {"type": "prehensile", "direction": None, "pivot": None, "k": None}
+    assert _checks(_check(scenario, d), 5) == {"equilibrium"}
+    scenario, d = grasp_plan()
+    # lifting off the table as a prehensile move: it starts in contact with the table
+    d["steps"][2]["motion"] = {"type": "prehensile", "direction": None, "pivot": None, "k": None}
     report = _check(scenario, d)
-    # the last move lands on the table (not free) and its forces do not balance statically
-    assert {"prehensile", "equilibrium"} <= _checks(report, 5)
+    assert "prehensile" in _checks(report, 2)
+    assert any("must start in the free state" in v.message for v in report.violations)
 
 
 def _tilt_plan(dtheta: float):

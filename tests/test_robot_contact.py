@@ -31,6 +31,7 @@ from hierplan.contacts import (
 )
 from hierplan.geometry import rotate_vectors, transform_points
 from hierplan.motion import Motion, rotation_about, translation
+from hierplan.plan import Plan
 from hierplan.planners.robot_contact import (
     FINGER_RADIUS,
     RobotContactStatus,
@@ -48,6 +49,7 @@ from hierplan.programs.force_feasibility import (
     solve,
 )
 from hierplan.scenario import Scenario
+from hierplan.validate_plan import validate_plan
 
 EQ_TOL = 1e-6
 CONE_TOL = 1e-7
@@ -85,7 +87,9 @@ def shelf_path(sc: Scenario) -> tuple[list[PN], list[Motion]]:
     pts.append(sc.X_WO_goal)
     poses = [PN(p, detect_contact_state(sc, p)) for p in pts]
     motions = [
-        translation(a.pose, b.pose) if a.state else Motion("prehensile", a.pose, b.pose)
+        Motion("prehensile", a.pose, b.pose)
+        if not a.state and not b.state
+        else translation(a.pose, b.pose)
         for a, b in zip(poses[:-1], poses[1:], strict=True)
     ]
     return poses, motions
@@ -223,6 +227,8 @@ def check_steps(sc: Scenario, fragment: dict, X_start: np.ndarray, X_goal: np.nd
             if st["pose_index"] != prev["pose_index"] + 1:
                 out.append(f"{tag}: a transfer skips or repeats a pose")
             if motion["type"] == "prehensile":
+                if state_at or states[st["contact_state"]]:
+                    out.append(f"{tag}: a prehensile move leaves the free state")
                 if st["environment"] or motion["k"] is not None:
                     out.append(f"{tag}: a prehensile move uses the environment or k")
                 if np.max(np.abs(w)) > EQ_TOL:
@@ -420,6 +426,11 @@ def test_plan_found_and_every_step_passes_the_independent_check(which, count, re
     frag = r.plan_fragment()
     problems = check_steps(sc, frag, np.asarray(poses[0].pose), np.asarray(poses[-1].pose))
     assert problems == []
+    # The project's plan validator agrees (it shares no code with the planner).
+    report = validate_plan(
+        replace(sc, goal=tuple(map(float, poses[-1].pose))), _plan(r, count, sc.name)
+    )
+    assert report.violations == []
     # Every pose is visited in order, and the path is as short as the graph allows.
     assert [s["pose_index"] for s in frag["steps"] if s["kind"] == "transfer"] == list(
         range(1, len(poses))
@@ -428,9 +439,36 @@ def test_plan_found_and_every_step_passes_the_independent_check(which, count, re
     assert len(r.steps) == len(nx.shortest_path(r.graph, r.path[0], r.path[-1]))
     if which == "shelf":
         kinds = [s["motion"]["type"] for s in frag["steps"] if s["kind"] == "transfer"]
-        assert kinds[-3:] == ["prehensile"] * 3
+        assert kinds[-3:] == ["prehensile", "prehensile", "translation"]
         slides = [e for s in frag["steps"][:6] for e in s["environment"] if e["mode"] == "sliding"]
         assert slides, "sliding the box along the slippery shelf uses sliding contacts"
+
+
+def _plan(r, count: int, name: str) -> Plan:
+    rc = {"nodes": r.counts.nodes, "path_nodes": r.counts.path_nodes, "time_s": r.time_s}
+    empty = {"nodes": 0, "path_nodes": 0, "time_s": 0.0}
+    return Plan.from_dict(
+        {
+            "format": "hierplan.plan/1",
+            "scenario": name,
+            "status": "success",
+            "failure": None,
+            "params": {
+                "planner": "hierarchical",
+                "poses_per_state": 1,
+                "surface_discretization": count,
+                "random_seed": 0,
+            },
+            "stats": {
+                "object_contact": empty,
+                "object_pose": empty,
+                "robot_contact": rc,
+                "backtracks": 0,
+                "total_time_s": r.time_s,
+            },
+            **r.plan_fragment(),
+        }
+    )
 
 
 def test_the_checker_rejects_corrupted_plans(tumble):

@@ -84,7 +84,7 @@ class ControllerParams:
     translation_speed: float = 0.05
     rotation_speed: float = 0.5
     finger_speed: float = 0.25
-    approach_speed: float = 0.05
+    approach_speed: float = 0.03
     delta: float | None = None
     backoff: float = 0.002
     lead: float = 0.004

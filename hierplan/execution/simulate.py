@@ -47,6 +47,9 @@ class SimulationParams:
         state_tolerance: distance (m) within which features count as touching when the contact
             states of the simulated poses are detected.
         log_period: sampling period of the recorded trajectory (s).
+        force_window: finger forces are judged averaged over this window (s), so the impulse of
+            a finger touching down does not count as a sustained force; the raw peak is
+            reported as well.
         final_settle: simulated time after the last step before the final pose is taken (s).
         time_limit: largest simulated time (s); ``None``: three times the controller's nominal
             schedule plus 10 s.
@@ -57,6 +60,7 @@ class SimulationParams:
     angle_tolerance: float = DEFAULT_ANGLE_TOLERANCE
     state_tolerance: float = 3e-3
     log_period: float = 0.01
+    force_window: float = 0.05
     final_settle: float = 0.5
     time_limit: float | None = None
     realtime_rate: float = 0.0
@@ -103,8 +107,11 @@ class ExecutionResult:
         missing_state: the first planned state not found in order (``None`` when followed).
         max_penetration: deepest object-obstacle penetration over the trajectory (m).
         max_finger_penetration: deepest finger-object penetration (m).
-        peak_finger_forces: largest contact force magnitude of each finger (N).
+        peak_finger_forces: largest contact force magnitude of each finger, averaged over
+            ``force_window`` (N).
+        peak_impulsive_forces: largest raw contact force of each finger at one plant step (N).
         max_force: the robot's force limit (N).
+        force_window: averaging window of ``peak_finger_forces`` (s).
         steps_completed: steps the controller finished (of ``num_steps``).
         num_steps: steps in the plan.
         timeouts: indices of transfers that ended by timeout.
@@ -130,7 +137,9 @@ class ExecutionResult:
     max_penetration: float
     max_finger_penetration: float
     peak_finger_forces: list[float]
+    peak_impulsive_forces: list[float]
     max_force: float
+    force_window: float
     steps_completed: int
     num_steps: int
     timeouts: list[int]
@@ -180,7 +189,9 @@ class ExecutionResult:
             "max_finger_penetration_m": self.max_finger_penetration,
             "finger_forces": {
                 "peak_n": self.peak_finger_forces,
+                "peak_impulsive_n": self.peak_impulsive_forces,
                 "max_force_n": self.max_force,
+                "window_s": self.force_window,
                 "within_limit": self.within_force_limit,
             },
             "steps": {
@@ -224,7 +235,9 @@ class ExecutionResult:
             f"fingers {self.max_finger_penetration * 1000:.2f} mm",
             "  finger forces     peak "
             + ", ".join(f"{f:.2f}" for f in self.peak_finger_forces)
-            + f" N (max_force {self.max_force:g} N)",
+            + f" N over {1000 * self.force_window:.0f} ms, "
+            + ", ".join(f"{f:.2f}" for f in self.peak_impulsive_forces)
+            + f" N at one step (max_force {self.max_force:g} N)",
             f"  time              {self.sim_time:.2f} s simulated in {self.wall_time:.2f} s "
             f"({self.realtime_factor:.1f}x real time)",
         ]
@@ -467,7 +480,15 @@ def _judge(scenario, plan, setup, params, t_end, wall, ex) -> ExecutionResult:  
     observed = merge_states(t, states)
     planned = plan.state_sequence()
     followed, missing = follows_sequence(planned, [s for s, _, _ in observed])
-    peaks = [float(np.max(np.hypot(F[:, i, 0], F[:, i, 1]))) if len(F) else 0.0 for i in range(n)]
+    raw = np.hypot(F[..., 0], F[..., 1]) if len(F) else np.zeros((1, n))
+    width = max(1, int(round(params.force_window / h.params.time_step)))
+    kernel = np.ones(width) / width
+    smooth = [
+        np.convolve(raw[:, i], kernel, mode="valid") if len(raw) >= width else raw[:, i]
+        for i in range(n)
+    ]
+    peaks = [float(np.max(v)) for v in smooth]
+    impulsive = [float(np.max(raw[:, i])) for i in range(n)]
     success = pos_err <= params.position_tolerance and ang_err <= params.angle_tolerance
     reasons = []
     if not success:
@@ -497,7 +518,9 @@ def _judge(scenario, plan, setup, params, t_end, wall, ex) -> ExecutionResult:  
         max_penetration=float(max_pen),
         max_finger_penetration=float(finger_pen),
         peak_finger_forces=peaks,
+        peak_impulsive_forces=impulsive,
         max_force=scenario.robot.max_force,
+        force_window=params.force_window,
         steps_completed=len(ex.step_times),
         num_steps=len(ctrl.steps) - 1,
         timeouts=list(ex.timeouts),

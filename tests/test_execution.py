@@ -1,0 +1,345 @@
+"""Execution layer: the planar plant, the plan reader, the IV-D controller and simulate()."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from handmade_plans import (
+    DELETE,
+    TIPPED,
+    finger,
+    push_plan,
+    push_scenario,
+    tilt_plan,
+    tilt_scenario,
+    with_change,
+)
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+
+from hierplan.collision import CollisionWorld
+from hierplan.execution.controller import (
+    ControllerParams,
+    advance_pose,
+    motion_progress,
+    resolve_plan,
+)
+from hierplan.execution.plan_reader import PlanFormatError, loads_plan, parse_plan
+from hierplan.execution.plant import (
+    PlantParams,
+    add_planar_system,
+    build_planar_plant,
+    combined_friction_partner,
+)
+from hierplan.execution.routes import finger_route, inflate_convex, segment_enters
+from hierplan.execution.simulate import follows_sequence, simulate
+from hierplan.geometry import transform_points
+from hierplan.motion import Motion
+
+# ------------------------------------------------------------------------------ the plant
+
+
+def test_planar_joint_maps_planner_poses_to_the_world_xz_plane(tumble):
+    h, ctx = build_planar_plant(tumble)
+    pc = h.plant.GetMyMutableContextFromRoot(ctx)
+    X = np.array([0.12, 0.31, 0.7])
+    h.set_object_pose(pc, X)
+    X_WB = h.plant.EvalBodyPoseInWorld(pc, h.object_body)
+    p_O = tumble.object.polygon.vertices
+    expected = transform_points(X, p_O)
+    for p, e in zip(p_O, expected, strict=True):
+        w = X_WB.multiply([p[0], 0.0, p[1]])
+        np.testing.assert_allclose(w, [e[0], 0.0, e[1]], atol=1e-12)
+    np.testing.assert_allclose(h.object_pose(pc), X)
+
+
+def test_object_mass_and_planar_inertia_come_from_the_scenario(tumble):
+    h, ctx = build_planar_plant(tumble)
+    M = h.object_body.default_spatial_inertia()
+    assert M.get_mass() == pytest.approx(tumble.object.mass)
+    np.testing.assert_allclose(M.get_com(), 0.0, atol=1e-15)
+    I = M.CalcRotationalInertia().CopyToFullMatrix3()
+    # rotation about world -y (body y) is the only rotational freedom: I_yy is the planar moment
+    # of a uniform 0.16 x 0.20 lamina, m (w^2 + h^2) / 12.
+    assert I[1, 1] == pytest.approx(1.0 * (0.16**2 + 0.20**2) / 12.0)
+    assert I[1, 1] == pytest.approx(tumble.object.inertia)
+    assert M.IsPhysicallyValid()
+
+
+def test_combined_friction_of_every_pair_equals_the_scenario(tumble):
+    h, ctx = build_planar_plant(tumble)
+    inspector = h.scene_graph.model_inspector()
+
+    def mu(gid):
+        return inspector.GetProximityProperties(gid).GetProperty("material", "coulomb_friction")
+
+    def combined(a, b):
+        fa, fb = mu(a).dynamic_friction(), mu(b).dynamic_friction()
+        return 2 * fa * fb / (fa + fb)
+
+    obj = h.object_geometries[0]
+    for o in tumble.obstacles:
+        assert combined(obj, h.obstacle_geometries[o.name]) == pytest.approx(o.friction)
+    for g in h.finger_geometries:
+        assert combined(obj, g) == pytest.approx(tumble.robot.friction)
+    assert combined_friction_partner(0.0, 0.8) == 0.0
+
+
+def test_tamsi_is_refused():
+    with pytest.raises(ValueError, match="tamsi"):
+        PlantParams(discrete_contact_approximation="tamsi")
+
+
+def _run_plant(scenario, finger_targets, T, X0=None, P0=None, params=None):
+    b = DiagramBuilder()
+    h = add_planar_system(b, scenario, params)
+    n = scenario.robot.fingers
+    xd = np.zeros(4 * n)
+    for (ix, iz), p in zip(h.finger_state_indices(), finger_targets, strict=True):
+        xd[ix], xd[iz] = p
+    src = b.AddSystem(ConstantVectorSource(xd))
+    b.Connect(src.get_output_port(), h.plant.get_desired_state_input_port(h.finger_instance))
+    log = b.AddSystem(VectorLogSink(2 * n, h.params.time_step))
+    b.Connect(
+        h.plant.get_generalized_contact_forces_output_port(h.finger_instance),
+        log.get_input_port(),
+    )
+    sim = Simulator(b.Build())
+    ctx = sim.get_mutable_context()
+    pc = h.plant.GetMyMutableContextFromRoot(ctx)
+    if X0 is not None:
+        h.set_object_pose(pc, X0)
+    h.set_finger_positions(pc, finger_targets if P0 is None else P0)
+    sim.AdvanceTo(T)
+    return h, pc, log.FindLog(ctx).data()
+
+
+def test_box_rests_on_the_table_without_sinking_and_fingers_hold_still():
+    sc = push_scenario()
+    park = [[-0.3, 0.3]]
+    h, pc, _ = _run_plant(sc, park, 1.0)
+    X = h.object_pose(pc)
+    assert abs(X[0]) < 1e-4 and abs(X[2]) < 1e-3
+    depth = CollisionWorld.from_scenario(sc).penetration_depth(X)
+    assert depth < 5e-4  # the corner spheres hold the face up
+    # gravity is off on the fingers: the PD loop holds its target without sag
+    np.testing.assert_allclose(h.finger_positions(pc), park, atol=1e-6)
+
+
+def test_free_fall_follows_gravity():
+    sc = push_scenario()
+    h, pc, _ = _run_plant(sc, [[-0.3, 0.3]], 0.1, X0=[0.0, 0.2, 0.0])
+    # 0.1 s of free fall from 0.2 m: y = 0.2 - g t^2 / 2 (discrete steps lag by O(g t dt))
+    assert h.object_pose(pc)[1] == pytest.approx(0.2 - 0.5 * 9.81 * 0.1**2, abs=2e-3)
+
+
+@pytest.mark.parametrize("push", [0.7, 1.4])
+def test_finger_push_against_coulomb_friction(push):
+    """A finger target ``F / kp`` inside the face presses with ``F = push * mu m g``.
+
+    Below friction the box stays; above it the box slides until the PD force has dropped to
+    ``mu m g``, i.e. by ``(F - mu m g) / kp``.
+    """
+    sc = push_scenario()
+    params = PlantParams()
+    mu_mg = 0.5 * 0.5 * 9.81
+    force = push * mu_mg
+    contact_x = -0.05 - params.finger_radius
+    target = [contact_x + force / params.finger_kp, 0.05]
+    h, pc, forces = _run_plant(sc, [target], 0.6, P0=[[contact_x, 0.05]], params=params)
+    moved = h.object_pose(pc)[0]
+    if push > 1:
+        assert moved == pytest.approx((force - mu_mg) / params.finger_kp, abs=3e-4)
+        assert -forces[0, -1] == pytest.approx(mu_mg, rel=0.1)
+    else:
+        assert abs(moved) < 1e-4
+        assert -forces[0, -1] == pytest.approx(force, rel=0.1)
+
+
+# ------------------------------------------------------------------------- the plan reader
+
+
+def test_reader_reads_a_hand_made_plan():
+    sc = push_scenario()
+    doc = push_plan(sc)
+    plan = loads_plan(json.dumps(doc), "push.json")
+    assert plan.num_fingers == 1 and len(plan.steps) == 4
+    assert [s.kind for s in plan.steps] == ["start", "transit", "transfer", "transit"]
+    tr = plan.steps[2]
+    assert tr.motion.type == "translation" and tr.motion.pivot_W is None
+    np.testing.assert_allclose(tr.fingers[0].f_W, [3.0, 0.0])
+    assert tr.environment[0].mode == "sliding"
+    assert plan.state_sequence() == [plan.contact_states[0]]
+
+
+_BAD = [
+    (["format"], "hierplan.plan/2", r"format: must be 'hierplan.plan/1'"),
+    (["steps", 1, "contact_state"], 3, r"steps\[1\]\.contact_state: must index"),
+    (["steps", 2, "motion"], None, r"steps\[2\]\.motion: must be an object"),
+    (["steps", 1, "motion"], {"type": "translation"}, r"steps\[1\]\.motion: must be null"),
+    (["steps", 1, "fingers", 0, "edge"], "v2", r"fingers\[0\]\.edge: must name an edge"),
+    (["steps", 1, "fingers", 0, "s"], "far", r"fingers\[0\]\.s: must be a finite number"),
+    (["steps", 2, "motion", "type"], "slide", r"motion\.type: must be one of"),
+    (["steps", 2, "motion", "k"], -1.0, r"motion\.k: must be positive"),
+    (["steps", 1, "fingers"], [None, None], r"steps\[1\]\.fingers: has 2 entries"),
+    (["steps", 0, "kind"], "transit", r"steps\[0\]\.kind: the first step must be 'start'"),
+    (["steps", 3, "pose"], [0.1, 0.05], r"steps\[3\]\.pose: must be a list of 3 numbers"),
+    (["steps", 2, "environment", 0, "mode"], "rolling", r"environment\[0\]\.mode: must be"),
+    (["failure"], {"stage": "object_pose", "reason": "x"}, r"failure: must be null"),
+    (["contact_states"], DELETE, r"missing required key\(s\) \['contact_states'\]"),
+]
+
+
+@pytest.mark.parametrize(("path", "value", "message"), _BAD)
+def test_reader_rejects_malformed_plans_naming_the_field(path, value, message):
+    doc = with_change(push_plan(push_scenario()), path, value)
+    with pytest.raises(PlanFormatError, match=message):
+        parse_plan(doc, "bad.json")
+
+
+def test_reader_reports_json_syntax_errors_with_position():
+    with pytest.raises(PlanFormatError, match=r"bad\.json: invalid JSON at line 2, column"):
+        loads_plan('{"format":\n ,}', "bad.json")
+
+
+def test_plan_inconsistent_with_the_scenario_is_refused():
+    sc = push_scenario()
+    doc = push_plan(sc)
+    far = with_change(doc, ["steps", 1, "fingers", 0, "point"], [0.3, 0.3])
+    with pytest.raises(PlanFormatError, match=r"fingers\[0\]\.point: .* m from e3"):
+        resolve_plan(sc, parse_plan(far), ControllerParams())
+    moved = with_change(doc, ["steps", 2, "fingers", 0], finger(sc, sc.X_WO_start, 3, 0.02, [3, 0]))
+    with pytest.raises(PlanFormatError, match="must keep the previous step's finger contacts"):
+        resolve_plan(sc, parse_plan(moved), ControllerParams())
+    failed = with_change(
+        with_change(with_change(doc, ["status"], "no_plan"), ["steps"], []),
+        ["failure"],
+        {"stage": "robot_contact", "reason": "no path"},
+    )
+    with pytest.raises(PlanFormatError, match="status 'no_plan'"):
+        resolve_plan(sc, parse_plan(failed), ControllerParams())
+
+
+# ------------------------------------------------------------------------------ controller
+
+
+def test_push_signs_follow_dc_dot_f():
+    """The pushing finger of the tilt pushes (dc . f > 0); on the way back it backs off."""
+    sc = tilt_scenario()
+    steps = resolve_plan(sc, parse_plan(tilt_plan(sc)), ControllerParams())
+    assert steps[2].push_sign[0] == 1.0 and steps[3].push_sign[0] == -1.0
+    assert steps[2].push_sign[1] == 0.0  # finger 1 is off the object
+    # durations follow the documented speeds: 0.35 rad at 0.5 rad/s
+    assert steps[2].duration == pytest.approx(0.35 / 0.5)
+
+
+@pytest.mark.parametrize("kind", ["translation", "rotation", "prehensile"])
+def test_advance_then_progress_is_consistent(kind):
+    X0 = np.array([0.1, 0.2, 0.3])
+    if kind == "rotation":
+        m = Motion("rotation", X0, np.array([0.0, 0.0, 0.0]), np.array([0.15, 0.1]))
+        from hierplan.geometry import rotate_pose_about
+
+        m = Motion("rotation", X0, rotate_pose_about(X0, m.pivot_W, -0.4), m.pivot_W)
+    elif kind == "translation":
+        m = Motion("translation", X0, X0 + [0.05, -0.02, 0.0])
+    else:
+        m = Motion("prehensile", X0, X0 + [0.05, 0.1, 0.2])
+    for s in (0.0, 0.25, 1.0):
+        X = advance_pose(m, X0, s)
+        np.testing.assert_allclose(X, m.pose_at(s), atol=1e-12)
+        assert motion_progress(m, X, 0.1) == pytest.approx(s)
+
+
+def test_finger_routes_go_around_the_object_and_above_the_table():
+    sc = push_scenario()
+    X = sc.X_WO_start
+    obj = sc.object.polygon.at(X)
+    margin = 0.015
+    start = np.array([-0.05 - margin, 0.02])  # off the left face
+    goal = np.array([0.05 + margin, 0.02])  # off the right face
+    route = finger_route(start, goal, obj, [o.polygon.vertices for o in sc.obstacles], margin, 0.01)
+    inflated = inflate_convex(obj, 0.999 * margin)
+    assert not any(
+        segment_enters(a, b, inflated) for a, b in zip(route[:-1], route[1:], strict=True)
+    )
+    assert route[:, 1].min() >= 0.0  # over the top, not through the table
+    # the shortest way over the 0.1 m cube (top at y = 0.1): up to the inflated top-left
+    # corner, across the top, down from the top-right corner
+    length = float(np.sum(np.hypot(*np.diff(route, axis=0).T)))
+    assert length == pytest.approx(2 * (0.1 + margin - 0.02) + (0.1 + 2 * margin), abs=1e-9)
+
+
+# ----------------------------------------------------------------------------- simulation
+
+
+@pytest.fixture(scope="module")
+def push_result():
+    sc = push_scenario()
+    return sc, simulate(sc, parse_plan(push_plan(sc)))
+
+
+def test_push_plan_reaches_the_goal(push_result):
+    sc, r = push_result
+    assert r and r.success and r.reason == ""
+    assert r.position_error < 5e-3 and r.angle_error < math.radians(1.0)
+    assert r.states_followed and r.missing_state is None
+    assert r.steps_completed == r.num_steps == 3 and r.timeouts == []
+    assert r.max_penetration < 1e-3 and r.max_finger_penetration < 2e-3
+    # the push needs more than mu m g = 2.45 N and stays within max_force
+    assert 2.45 < r.peak_finger_forces[0] <= sc.robot.max_force
+    assert r.within_force_limit
+    assert r.sim_time > 2.0 and r.wall_time > 0
+
+
+def test_execution_report_is_json(push_result):
+    _, r = push_result
+    d = json.loads(json.dumps(r.to_dict(), allow_nan=False))
+    assert d["success"] is True and d["contact_states"]["followed"] is True
+    assert d["final_pose"] == pytest.approx(r.X_final.tolist())
+    assert d["timing"]["realtime_factor"] == pytest.approx(r.sim_time / r.wall_time)
+    assert d["trajectory"]["t"][0] == pytest.approx(0.0)
+    assert d["trajectory"]["pose"][-1] == pytest.approx(r.X_final.tolist())
+
+
+def test_push_fails_when_the_fingers_are_too_weak():
+    """max_force 2 N < mu m g = 2.45 N: the box cannot slide, the transfer times out."""
+    sc = push_scenario(max_force=2.0)
+    r = simulate(sc, parse_plan(push_plan(sc)))
+    assert not r
+    assert r.position_error > 0.09
+    assert r.timeouts == [2]
+    assert "from the goal" in r.reason
+    # the x actuator saturates at max_force: the finger pushes as hard as it may, no harder
+    assert 1.9 <= r.peak_finger_forces[0] <= 2.0 * 1.05
+
+
+def test_tilt_plan_passes_through_the_tipped_state():
+    sc = tilt_scenario()
+    r = simulate(sc, parse_plan(tilt_plan(sc)))
+    assert r.success, r.summary()
+    assert r.states_followed
+    assert r.trajectory.X_WO[:, 2].min() < -0.3
+    tipped = parse_plan(tilt_plan(sc)).contact_states[1]
+    assert any(s == tipped for s, _, _ in r.observed_states)
+
+
+def test_a_planned_state_that_never_happens_is_reported_missing(push_result):
+    """Claiming the pushed cube tips on its corner: the simulated push never shows it."""
+    sc, _ = push_result
+    doc = push_plan(sc)
+    doc["contact_states"].append(TIPPED)
+    doc["steps"][2]["contact_state"] = 1
+    r = simulate(sc, parse_plan(doc))
+    assert r.success and not r.states_followed
+    assert r.missing_state == parse_plan(doc).contact_states[1]
+
+
+def test_follows_sequence_needs_order():
+    a, b, c = frozenset({"a"}), frozenset({"b"}), frozenset({"c"})
+    assert follows_sequence([a, b, c], [a, c, b, a, c]) == (True, None)
+    assert follows_sequence([a, b, c], [c, b, a]) == (False, b)

@@ -38,11 +38,12 @@ Edges
     *Transfer* ``(j, C) -> (j + 1, C)``: both ends are nodes and the motion-wrench program (eq. 3)
     at ``p_j`` is feasible, environment contacts taking their modes from the motion (breaking ones
     dropped, sliding ones with the friction equality opposing the slip); a motion that would make
-    an environment contact penetrate has no transfers. *Prehensile* transfers (both poses in the
-    free state and ``planner.prehensile`` set) need instead a grasp that holds the object
+    an environment contact penetrate has no transfers. *Prehensile* transfers (motions that start in
+    the free state, when ``planner.prehensile`` is set) need instead a grasp that holds the object
     against gravity by itself: the fingers-only stabilisation QP at ``p_j`` is feasible and the
     finger contacts are in force closure (:func:`is_force_closure`). A motion typed
-    ``prehensile`` that enters or leaves a contact state is tested as a pushed translation.
+    ``prehensile`` that starts in a contact state is tested as a pushed translation when it keeps
+    the angle (else it has no transfers).
     Both transfer tests are monotone in the finger set, as above.
 
 Search
@@ -383,16 +384,15 @@ class _Transfer:
         return "prehensile" if self.prehensile else self.motion.type
 
 
-def _transfer_setup(
-    ctx: _Context, j: int, pd: _PoseData, nxt: _PoseData, motion: Motion
-) -> _Transfer:
+def _transfer_setup(ctx: _Context, j: int, pd: _PoseData, motion: Motion) -> _Transfer:
     """How the transfers of ``motion`` (pose ``j`` to ``j + 1``) are tested.
 
-    Prehensile when both poses are in the free state and the scenario allows grasps (whatever
-    the motion's type); a ``prehensile`` motion that leaves or enters a contact state is a
-    pushed translation if it keeps the angle, else no transfer can realise it.
+    Prehensile when the motion starts in the free state and the scenario allows grasps
+    (whatever the motion's type; it may end touching, e.g. placing the object); a
+    ``prehensile`` motion that starts in a contact state is a pushed translation if it keeps the
+    angle, else no transfer can realise it.
     """
-    free = not pd.state and not nxt.state
+    free = not pd.state
     allowed = ctx.scenario.planner.prehensile
     if free and allowed:
         return _Transfer(j, motion, True, [], "")
@@ -405,7 +405,7 @@ def _transfer_setup(
                 motion,
                 False,
                 None,
-                "a grasped move must stay in the free state, and this one turns the object "
+                "a grasped move must start in the free state, and this one turns the object "
                 "while touching the environment",
             )
         motion = Motion("translation", motion.X_start, motion.X_end)
@@ -773,7 +773,7 @@ def plan_robot_contacts(
             if ctx.budget.expired():
                 raise _TimeoutError
         for j, m in enumerate(motions):
-            tr = _transfer_setup(ctx, j, pds[j], pds[j + 1], m)
+            tr = _transfer_setup(ctx, j, pds[j], m)
             transfers.append(tr)
             _add_transfer_edges(ctx, G, tr, pds[j], pds[j + 1], n, counts, weights)
     except _TimeoutError:

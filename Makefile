@@ -9,8 +9,9 @@ SCENARIO ?= models/tumble.yaml
 
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+LINTED := $(wildcard hierplan tests benchmarks examples)
 
-.PHONY: help venv demo test lint format bench clean
+.PHONY: help venv demo test lint bench clean
 
 help:
 	@echo "make demo   validate and draw $(SCENARIO) into $(OUT)/"
@@ -38,8 +39,8 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 tests --doctest-modules hierplan
 
 lint: $(STAMP)
-	$(BIN)/ruff check hierplan tests benchmarks examples
-	$(BIN)/ruff format --check hierplan tests benchmarks examples
+	$(BIN)/ruff check $(LINTED)
+	$(BIN)/ruff format --check $(LINTED)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_collision.py

@@ -8,15 +8,22 @@ finger pushing its left face near the top, then lowered back. About the pivot th
 horizontal force ``f`` at height 0.15 m gives ``-0.15 f`` and gravity ``+0.04 m g = 0.196 N m``,
 so tilting needs ``f > 1.31 N`` (the plan uses 2 N) while the table's friction (0.6) can supply
 2.9 N of horizontal reaction.
+
+``tumble90``: the same box tumbled by -90 degrees onto its right face. The first finger tilts it
+to -0.35 rad; a second finger joins on the top edge pushing along its inward normal (a
+counter-clockwise torque ``s f`` about the pivot for a contact ``s`` from the top-right corner,
+at every angle); both ride the rotation past the balance angle (-0.46 rad), where gravity takes
+over and the second finger holds the box back, down to the side.
 """
 
 from __future__ import annotations
 
 import copy
+import math
 
 import numpy as np
 
-from hierplan.geometry import rotate_pose_about, transform_points
+from hierplan.geometry import rotate_pose_about, rotate_vectors, transform_points
 from hierplan.scenario import Scenario, loads_scenario
 
 TABLE = """
@@ -48,6 +55,7 @@ goal: [0.0, 0.08, 0.0]
 
 FLAT = [{"obstacle": "table", "object": "e0", "fixed": "e2"}]
 TIPPED = [{"obstacle": "table", "object": "v1", "fixed": "e2"}]
+ON_SIDE = [{"obstacle": "table", "object": "e1", "fixed": "e2"}]
 
 
 def push_scenario(max_force: float = 10.0) -> Scenario:
@@ -58,6 +66,12 @@ def push_scenario(max_force: float = 10.0) -> Scenario:
 
 def tilt_scenario() -> Scenario:
     return loads_scenario(TILT_YAML.format() + TABLE.format(table_mu=0.6), "tilt.yaml", False)
+
+
+def tumble90_scenario() -> Scenario:
+    text = TILT_YAML.format().replace("name: tilt", "name: tumble90")
+    text = text.replace("goal: [0.0, 0.08, 0.0]", f"goal: [0.12, 0.04, {-math.pi / 2!r}]")
+    return loads_scenario(text + TABLE.format(table_mu=0.6), "tumble90.yaml", False)
 
 
 def finger(sc: Scenario, X: np.ndarray, edge: int, s: float, force: list[float]) -> dict:
@@ -138,6 +152,40 @@ def tilt_plan(sc: Scenario, angle: float = -0.35, fx: float = 2.0) -> dict:
             step("transfer", X1, 1, [finger(sc, X0, 3, 0.01, [fx, 0.0]), None], down),
             step("transfer", X0, 0, [finger(sc, X1, 3, 0.01, [fx, 0.0]), None], up),
             step("transit", X0, 0, [None, None]),
+        ],
+    )
+
+
+def tumble90_plan(sc: Scenario) -> dict:
+    X0 = np.array(sc.start)
+    pivot = np.array([0.04, 0.0])
+    X1 = rotate_pose_about(X0, pivot, -0.35)
+    X2 = rotate_pose_about(X0, pivot, -math.pi / 2)
+    r = X0[:2] - pivot
+    rot = {"type": "rotation", "direction": [r[1], -r[0], -1.0], "pivot": pivot.tolist(), "k": 0.1}
+    press = (-rotate_vectors(X1[2], sc.object.polygon.normals[2])).tolist()
+    return plan_document(
+        "tumble90",
+        [FLAT, TIPPED, ON_SIDE],
+        [
+            step("start", X0, 0, [None, None]),
+            step("transit", X0, 0, [finger(sc, X0, 3, 0.01, [0.0, 0.0]), None]),
+            step("transfer", X1, 1, [finger(sc, X0, 3, 0.01, [2.0, 0.0]), None], rot),
+            step(
+                "transit",
+                X1,
+                1,
+                [finger(sc, X1, 3, 0.01, [0.3, 0.0]), finger(sc, X1, 2, 0.06, [0.0, 0.0])],
+                None,
+            ),
+            step(
+                "transfer",
+                X2,
+                2,
+                [finger(sc, X1, 3, 0.01, [0.5, 0.0]), finger(sc, X1, 2, 0.06, press)],
+                rot,
+            ),
+            step("transit", X2, 2, [None, None]),
         ],
     )
 

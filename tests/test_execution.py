@@ -15,6 +15,8 @@ from handmade_plans import (
     push_scenario,
     tilt_plan,
     tilt_scenario,
+    tumble90_plan,
+    tumble90_scenario,
     with_change,
 )
 from pydrake.systems.analysis import Simulator
@@ -326,6 +328,18 @@ def test_tilt_plan_passes_through_the_tipped_state():
     assert r.trajectory.X_WO[:, 2].min() < -0.3
     tipped = parse_plan(tilt_plan(sc)).contact_states[1]
     assert any(s == tipped for s, _, _ in r.observed_states)
+
+
+def test_tumble_past_the_balance_angle_lands_on_the_side():
+    """Gravity takes over after -0.46 rad; the second finger (dc . f < 0) catches the box."""
+    sc = tumble90_scenario()
+    plan = parse_plan(tumble90_plan(sc))
+    steps = resolve_plan(sc, plan, ControllerParams())
+    assert steps[4].push_sign == (1.0, -1.0)
+    r = simulate(sc, plan)
+    assert r.success, r.summary()
+    assert r.states_followed and r.timeouts == []
+    assert r.max_penetration < 1e-3 and r.within_force_limit
 
 
 def test_a_planned_state_that_never_happens_is_reported_missing(push_result):

@@ -36,6 +36,7 @@ from hierplan.planners.robot_contact import (
     FINGER_RADIUS,
     RobotContactStatus,
     accessible_points,
+    fewest_steps_path,
     is_force_closure,
     plan_robot_contacts,
     robot_contact_points,
@@ -519,6 +520,25 @@ def test_step_dict_has_the_plan_file_fields(shelf):
             assert (st["motion"]["k"] is None) == (st["motion"]["type"] == "prehensile")
         else:
             assert st["motion"] is None
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_fewest_steps_path_matches_a_weighted_dijkstra(seed):
+    """Lexicographic (steps, summed node cost) equals Dijkstra with weights 1 + eps cost."""
+    rng = np.random.default_rng(seed)
+    G = nx.gnp_random_graph(60, 0.06, seed=seed, directed=True)
+    cost = {v: int(rng.integers(0, 3)) for v in G}
+    eps = 1.0 / (3 * len(G) + 1)
+    for target in range(1, 60, 7):
+        path = fewest_steps_path(G, 0, target, cost.__getitem__)
+        if not nx.has_path(G, 0, target):
+            assert path is None
+            continue
+        ref = nx.shortest_path(G, 0, target, weight=lambda u, v, d: 1.0 + eps * cost[v])
+        assert path[0] == 0 and path[-1] == target
+        assert all(G.has_edge(u, v) for u, v in itertools.pairwise(path))
+        assert len(path) == len(ref)
+        assert sum(cost[v] for v in path[1:]) == sum(cost[v] for v in ref[1:])
 
 
 # ------------------------------------------------------------------------- infeasible cases

@@ -57,7 +57,7 @@ from __future__ import annotations
 
 import itertools
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Hashable, Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import TYPE_CHECKING, Literal, Protocol
@@ -745,7 +745,6 @@ def plan_robot_contacts(
     pds: list[_PoseData] = []
     transfers: list[_Transfer] = []
     counts = {"transit": 0, "transfer": 0}
-    weights = _weights(n, len(poses) * (n_c + 1) ** n)
 
     def finish(status: RobotContactStatus, reason: str, steps: list[RobotContactStep]):
         c = RobotContactCounts(
@@ -769,13 +768,13 @@ def plan_robot_contacts(
             pd = ctx.pose_data(j, pn.pose, pn.state)
             ctx.classify(pd, n)
             pds.append(pd)
-            _add_pose_nodes(G, pd, n, counts, weights)
+            _add_pose_nodes(G, pd, n, counts)
             if ctx.budget.expired():
                 raise _TimeoutError
         for j, m in enumerate(motions):
             tr = _transfer_setup(ctx, j, pds[j], m)
             transfers.append(tr)
-            _add_transfer_edges(ctx, G, tr, pds[j], pds[j + 1], n, counts, weights)
+            _add_transfer_edges(ctx, G, tr, pds[j], pds[j + 1], n, counts)
     except _TimeoutError:
         return finish(
             RobotContactStatus.TIMEOUT,
@@ -796,9 +795,8 @@ def plan_robot_contacts(
                 f"fingers in contact state {state_to_str(pd.state)}{why}",
                 [],
             )
-    try:
-        path = nx.shortest_path(G, start, goal, weight="weight")
-    except nx.NetworkXNoPath:
+    path = fewest_steps_path(G, start, goal, _finger_count)
+    if path is None:
         return finish(RobotContactStatus.NO_PATH, _no_path_reason(G, start, transfers, pds), [])
     try:
         steps = _steps(ctx, path, pds, transfers)
@@ -827,6 +825,8 @@ def _transit_pairs(
     only; so enumerating ``3^k - 1`` splits of every node ``u`` with ``k`` fingers yields every
     transit once, with no shared point by construction.
     """
+    if _all_len(present, 2):
+        return _transit_pairs_2(nodes, present)
     out = []
     splits: dict[int, list[tuple[int, ...]]] = {}
     for u in nodes:
@@ -847,29 +847,85 @@ def _transit_pairs(
     return out
 
 
-def _weights(n: int, candidates: int) -> list[float]:
-    """Edge weight by the number of fingers at the edge's head: ``1 + eps * fingers``.
+def _all_len(present: set[Fingers], n: int) -> bool:
+    return bool(present) and len(next(iter(present))) == n
 
-    ``eps = 1 / (n (candidates + 1) + 1)`` keeps the summed tie-break of any simple path below
-    one step, so the search minimises steps first and finger contacts second.
+
+def _transit_pairs_2(
+    nodes: Iterable[Fingers], present: set[Fingers]
+) -> list[tuple[Fingers, Fingers]]:
+    """:func:`_transit_pairs` for two fingers, unrolled (same pairs, same rule)."""
+    out = []
+    none = (None, None)
+    has_none = none in present
+    for u in nodes:
+        a, b = u
+        if a is None and b is None:
+            continue
+        if a is None or b is None:
+            if has_none:
+                out += ((u, none), (none, u))
+            continue
+        ua, ub = (a, None), (None, b)
+        ha, hb = ua in present, ub in present
+        if ha:
+            out += ((u, ua), (ua, u))
+        if hb:
+            out += ((u, ub), (ub, u))
+        if ha and hb:
+            out += ((ua, ub), (ub, ua))
+        if has_none:
+            out += ((u, none), (none, u))
+    return out
+
+
+def _finger_count(v: Node) -> int:
+    return sum(x is not None for x in v[1])
+
+
+def fewest_steps_path(
+    G: nx.DiGraph, source: Hashable, target: Hashable, node_cost: Callable[[Hashable], float]
+) -> list | None:
+    """A path with the fewest edges from ``source`` to ``target``; among those, the least
+    summed ``node_cost`` of the nodes after ``source``. ``None`` if there is none.
+
+    Breadth-first by layers: a node first reached in layer ``L`` keeps the cheapest predecessor
+    of layer ``L - 1`` (lexicographic (steps, cost), exact). Ties keep the first found.
+
+    >>> G = nx.DiGraph([("s", "a"), ("s", "b"), ("a", "t"), ("b", "t"), ("s", "c"), ("c", "d")])
+    >>> G.add_edge("d", "t")
+    >>> fewest_steps_path(G, "s", "t", lambda v: {"a": 2, "b": 1}.get(v, 0))
+    ['s', 'b', 't']
+    >>> fewest_steps_path(G, "t", "s", lambda v: 0) is None
+    True
     """
-    eps = 1.0 / (n * (candidates + 1) + 1)
-    return [1.0 + eps * k for k in range(n + 1)]
+    if source not in G or target not in G:
+        return None
+    best: dict[Hashable, tuple[float, Hashable | None]] = {source: (0.0, None)}
+    layer = [source]
+    adj = G._adj  # successors, without building view objects per node
+    while layer and target not in best:
+        nxt: dict[Hashable, tuple[float, Hashable]] = {}
+        for u in layer:
+            cu = best[u][0]
+            for v in adj[u]:
+                if v in best:
+                    continue
+                c = cu + node_cost(v)
+                old = nxt.get(v)
+                if old is None or c < old[0]:
+                    nxt[v] = (c, u)
+        best.update(nxt)
+        layer = list(nxt)
+    if target not in best:
+        return None
+    path = [target]
+    while path[-1] != source:
+        path.append(best[path[-1]][1])
+    return path[::-1]
 
 
-def _add_edges(
-    G: nx.DiGraph, edges: list[tuple[Node, Node]], weights: list[float], **attr: object
-) -> None:
-    by_head: dict[int, list[tuple[Node, Node]]] = {}
-    for e in edges:
-        by_head.setdefault(sum(x is not None for x in e[1][1]), []).append(e)
-    for k, group in by_head.items():
-        G.add_edges_from(group, weight=weights[k], **attr)
-
-
-def _add_pose_nodes(
-    G: nx.DiGraph, pd: _PoseData, n: int, counts: dict[str, int], weights: list[float]
-) -> None:
+def _add_pose_nodes(G: nx.DiGraph, pd: _PoseData, n: int, counts: dict[str, int]) -> None:
     """Adds the pose's nodes and its transit edges (both directions)."""
     nodes: list[Fingers] = []
     for fs, ok in pd.stable.items():
@@ -879,7 +935,7 @@ def _add_pose_nodes(
     G.add_nodes_from(((j, c) for c in nodes), pose_index=j)
     pairs = _transit_pairs(nodes, set(nodes))
     counts["transit"] += len(pairs) // 2
-    _add_edges(G, [((j, c), (j, d)) for c, d in pairs], weights, kind="transit")
+    G.add_edges_from((((j, c), (j, d)) for c, d in pairs), kind="transit")
 
 
 def _add_transfer_edges(
@@ -890,7 +946,6 @@ def _add_transfer_edges(
     b: _PoseData,
     n: int,
     counts: dict[str, int],
-    weights: list[float],
 ) -> None:
     common = sorted(
         (fs for fs, ok in a.stable.items() if ok and b.stable.get(fs, False)),
@@ -901,7 +956,7 @@ def _add_transfer_edges(
         if _transfer_feasible(ctx, tr, a, fs):
             edges.extend(((a.index, c), (b.index, c)) for c in _arrangements(fs, n))
     counts["transfer"] += len(edges)
-    _add_edges(G, edges, weights, kind="transfer", motion=tr.index)
+    G.add_edges_from(edges, kind="transfer", motion=tr.index)
 
 
 def _no_path_reason(
@@ -1084,6 +1139,7 @@ __all__ = [
     "RobotContactStep",
     "accessible_points",
     "blocked_edges",
+    "fewest_steps_path",
     "is_force_closure",
     "plan_robot_contacts",
     "robot_contact_points",

@@ -569,6 +569,28 @@ def test_unstable_start_and_timeout_and_bad_input(tumble):
         plan_robot_contacts(tumble, poses, motions[::-1])
 
 
+def test_making_contacts_carry_no_force(tumble):
+    """A box hovering 0.5 mm over the table (within the contact tolerance) is lowered onto it:
+    with the object-pose stage's modes the approaching points are ``making`` and carry no force,
+    so gravity alone realises the motion (k = m g, no fingers); without them the approaching
+    points count as penetrating and no transfer exists."""
+    X0, X1 = np.array([0.0, 0.1005, 0.0]), np.array([0.0, 0.1, 0.0])
+    state = detect_contact_state(tumble, X0)
+    assert state == detect_contact_state(tumble, X1) and len(state) == 1
+    poses = [PN(X0, state), PN(X1, state)]
+    bare = translation(X0, X1)
+    tagged = translation(X0, X1)
+    cps = environment_contact_points(tumble, X0, state)
+    tagged.extra.update(contact_points=cps, modes=["making"] * len(cps), state_start=state)
+    r = plan_robot_contacts(tumble, poses, [tagged], surface_discretization=8)
+    assert r, r.reason
+    (step,) = [s for s in r.steps if s.kind == "transfer"]
+    assert step.finger_points == (None, None) and step.environment == ()
+    assert step.k == pytest.approx(tumble.object.mass * tumble.gravity, rel=1e-6)
+    r = plan_robot_contacts(tumble, poses, [bare], surface_discretization=8)
+    assert r.status is RobotContactStatus.NO_PATH and "would penetrate" in r.reason
+
+
 def test_prehensile_disabled_blocks_the_carry(shelf):
     no_grasp = replace(shelf, planner=replace(shelf.planner, prehensile=False))
     poses, motions = shelf_path(no_grasp)

@@ -37,8 +37,10 @@ Edges
     by first placing the new fingers and then lifting the old ones.
     *Transfer* ``(j, C) -> (j + 1, C)``: both ends are nodes and the motion-wrench program (eq. 3)
     at ``p_j`` is feasible, environment contacts taking their modes from the motion (breaking ones
-    dropped, sliding ones with the friction equality opposing the slip); a motion that would make
-    an environment contact penetrate has no transfers. *Prehensile* transfers (motions that start in
+    dropped, sliding ones with the friction equality opposing the slip; with the object-pose
+    stage's modes in ``motion.extra``, a ``making`` point, apart within the tolerance and
+    approaching, is dropped too); a motion that would make an environment contact penetrate has
+    no transfers. *Prehensile* transfers (motions that start in
     the free state, when ``planner.prehensile`` is set) need instead a grasp that holds the object
     against gravity by itself: the fingers-only stabilisation QP at ``p_j`` is feasible and the
     finger contacts are in force closure (:func:`is_force_closure`). A motion typed
@@ -409,11 +411,46 @@ def _transfer_setup(ctx: _Context, j: int, pd: _PoseData, motion: Motion) -> _Tr
                 "while touching the environment",
             )
         motion = Motion("translation", motion.X_start, motion.X_end)
-    try:
-        env = environment_force_contacts(ctx.scenario, pd.X, pd.state, motion)
-    except ValueError as exc:
-        return _Transfer(j, motion, False, None, f"the motion is not realisable: {exc}")
+    env, why = _motion_environment(ctx.scenario, pd, motion)
+    if env is None:
+        return _Transfer(j, motion, False, None, f"the motion is not realisable: {why}")
     return _Transfer(j, motion, False, env, "")
+
+
+def _motion_environment(
+    scenario: Scenario, pd: _PoseData, motion: Motion
+) -> tuple[list[ForceContact] | None, str]:
+    """The environment contacts that carry force during ``motion``, with their modes.
+
+    When the motion carries the object-pose stage's ``contact_points`` and ``modes`` for the
+    pose's state (``motion.extra``), those modes are used: ``breaking`` and ``making`` points (a
+    point within the contact tolerance but apart and approaching) carry no force; a
+    ``penetrating`` one makes the motion unrealisable. Otherwise each mode comes from
+    :meth:`Motion.contact_mode` via
+    :func:`~hierplan.programs.force_feasibility.environment_force_contacts`.
+    """
+    cps = motion.extra.get("contact_points")
+    modes = motion.extra.get("modes")
+    same_state = motion.extra.get("state_start", pd.state) == pd.state
+    if cps is None or modes is None or not same_state or len(cps) != len(modes):
+        try:
+            return environment_force_contacts(scenario, pd.X, pd.state, motion), ""
+        except ValueError as exc:
+            return None, str(exc)
+    out: list[ForceContact] = []
+    count: dict[str, int] = {}
+    for cp, mode in zip(cps, modes, strict=True):
+        i = count.get(cp.obstacle, 0)
+        count[cp.obstacle] = i + 1
+        name = f"{cp.obstacle}:{i}"
+        if mode in ("breaking", "making"):
+            continue
+        if mode not in ("sticking", "sliding"):
+            return None, f"contact {name} at {np.round(cp.p_W, 6).tolist()} is {mode}"
+        slide = motion.point_velocity(cp.p_W) if mode == "sliding" else None
+        mu = scenario.friction[cp.obstacle]
+        out.append(ForceContact(name, cp.p_W, cp.n_W, mu, "environment", mode, slide))
+    return out, ""
 
 
 def _transfer_solve(ctx: _Context, tr: _Transfer, pd: _PoseData, fs: FingerSet) -> ForceSolution:

@@ -103,7 +103,11 @@ def plan_document(name: str, states: list, steps: list) -> dict:
             "surface_discretization": 1,
             "random_seed": 0,
         },
-        "stats": {},
+        "stats": {
+            stage: {"nodes": 0, "path_nodes": 0, "time_s": 0.0}
+            for stage in ("object_contact", "object_pose", "robot_contact")
+        }
+        | {"backtracks": 0, "total_time_s": 0.0},
         "contact_states": states,
         "steps": steps,
     }

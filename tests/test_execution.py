@@ -30,7 +30,7 @@ from hierplan.execution.controller import (
     motion_progress,
     resolve_plan,
 )
-from hierplan.execution.plan_reader import PlanFormatError, loads_plan, parse_plan
+from hierplan.execution.plan_reader import loads_plan, parse_plan
 from hierplan.execution.plant import (
     PlantParams,
     add_planar_system,
@@ -41,6 +41,7 @@ from hierplan.execution.routes import finger_route, inflate_convex, segment_ente
 from hierplan.execution.simulate import follows_sequence, simulate
 from hierplan.geometry import transform_points
 from hierplan.motion import Motion
+from hierplan.plan import PlanFileError
 
 # ------------------------------------------------------------------------------ the plant
 
@@ -179,32 +180,33 @@ def test_reader_reads_a_hand_made_plan():
 
 
 _BAD = [
-    (["format"], "hierplan.plan/2", r"format: must be 'hierplan.plan/1'"),
-    (["steps", 1, "contact_state"], 3, r"steps\[1\]\.contact_state: must index"),
-    (["steps", 2, "motion"], None, r"steps\[2\]\.motion: must be an object"),
-    (["steps", 1, "motion"], {"type": "translation"}, r"steps\[1\]\.motion: must be null"),
-    (["steps", 1, "fingers", 0, "edge"], "v2", r"fingers\[0\]\.edge: must name an edge"),
-    (["steps", 1, "fingers", 0, "s"], "far", r"fingers\[0\]\.s: must be a finite number"),
-    (["steps", 2, "motion", "type"], "slide", r"motion\.type: must be one of"),
-    (["steps", 2, "motion", "k"], -1.0, r"motion\.k: must be positive"),
+    # checked by the format's reader (hierplan.plan), seen through the execution layer
+    (["format"], "hierplan.plan/2", r"bad\.json: format: must be 'hierplan.plan/1'"),
+    (["steps", 1, "contact_state"], 3, r"steps\[1\]\.contact_state: is 3 but"),
+    (["steps", 2, "motion"], None, r"steps\[2\]\.motion: a transfer step needs its motion"),
     (["steps", 1, "fingers"], [None, None], r"steps\[1\]\.fingers: has 2 entries"),
+    (["contact_states"], DELETE, r"missing required field\(s\) contact_states"),
+    # checked by the execution layer
+    (["steps", 2, "motion", "k"], -1.0, r"steps\[2\]\.motion\.k: must be positive"),
     (["steps", 0, "kind"], "transit", r"steps\[0\]\.kind: the first step must be 'start'"),
-    (["steps", 3, "pose"], [0.1, 0.05], r"steps\[3\]\.pose: must be a list of 3 numbers"),
-    (["steps", 2, "environment", 0, "mode"], "rolling", r"environment\[0\]\.mode: must be"),
-    (["failure"], {"stage": "object_pose", "reason": "x"}, r"failure: must be null"),
-    (["contact_states"], DELETE, r"missing required key\(s\) \['contact_states'\]"),
+    (["steps", 1, "kind"], "start", r"steps\[1\]\.kind: only the first step may be 'start'"),
+    (
+        ["steps", 3, "fingers"],
+        [{"edge": "e3", "s": 0.07, "point": [0.05, 0.03], "force": [0, 0]}],
+        r"steps\[3\]\.fingers: the first and last steps must have no fingers",
+    ),
 ]
 
 
 @pytest.mark.parametrize(("path", "value", "message"), _BAD)
 def test_reader_rejects_malformed_plans_naming_the_field(path, value, message):
     doc = with_change(push_plan(push_scenario()), path, value)
-    with pytest.raises(PlanFormatError, match=message):
+    with pytest.raises(PlanFileError, match=message):
         parse_plan(doc, "bad.json")
 
 
 def test_reader_reports_json_syntax_errors_with_position():
-    with pytest.raises(PlanFormatError, match=r"bad\.json: invalid JSON at line 2, column"):
+    with pytest.raises(PlanFileError, match=r"bad\.json: line 2, column 2: invalid JSON"):
         loads_plan('{"format":\n ,}', "bad.json")
 
 
@@ -212,17 +214,17 @@ def test_plan_inconsistent_with_the_scenario_is_refused():
     sc = push_scenario()
     doc = push_plan(sc)
     far = with_change(doc, ["steps", 1, "fingers", 0, "point"], [0.3, 0.3])
-    with pytest.raises(PlanFormatError, match=r"fingers\[0\]\.point: .* m from e3"):
+    with pytest.raises(PlanFileError, match=r"fingers\[0\]\.point: .* m from e3"):
         resolve_plan(sc, parse_plan(far), ControllerParams())
     moved = with_change(doc, ["steps", 2, "fingers", 0], finger(sc, sc.X_WO_start, 3, 0.02, [3, 0]))
-    with pytest.raises(PlanFormatError, match="must keep the previous step's finger contacts"):
+    with pytest.raises(PlanFileError, match="must keep the previous step's finger contacts"):
         resolve_plan(sc, parse_plan(moved), ControllerParams())
     failed = with_change(
         with_change(with_change(doc, ["status"], "no_plan"), ["steps"], []),
         ["failure"],
         {"stage": "robot_contact", "reason": "no path"},
     )
-    with pytest.raises(PlanFormatError, match="status 'no_plan'"):
+    with pytest.raises(PlanFileError, match="status 'no_plan'"):
         resolve_plan(sc, parse_plan(failed), ControllerParams())
 
 

@@ -41,7 +41,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem, State
 
-from hierplan.execution.plan_reader import FingerContact, Plan, PlanFormatError, PlanStep
+from hierplan.execution.plan_reader import FingerContact, Plan, PlanStep
 from hierplan.execution.plant import PlanarPlant
 from hierplan.execution.routes import TimedPath, concatenate, finger_route
 from hierplan.geometry import (
@@ -53,6 +53,7 @@ from hierplan.geometry import (
     wrap_angle,
 )
 from hierplan.motion import Motion
+from hierplan.plan import PlanFileError
 from hierplan.scenario import Scenario
 
 POINT_TOLERANCE = 2e-3
@@ -174,22 +175,30 @@ def _object_contact(
     X_options: list[Pose],
 ) -> ObjectContact:
     poly = scenario.object.polygon
-    where = f"{plan.source}: steps[{i}].fingers[{j}]"
+    where = f"steps[{i}].fingers[{j}]"
     if not 0 <= fc.edge < poly.n:
-        raise PlanFormatError(
-            f"{where}.edge: the object has edges e0..e{poly.n - 1}, got e{fc.edge}"
+        raise PlanFileError(
+            plan.source,
+            [(f"{where}.edge", f"the object has edges e0..e{poly.n - 1}, got e{fc.edge}")],
         )
     L = float(poly.edge_lengths[fc.edge])
     if not -POINT_TOLERANCE <= fc.s <= L + POINT_TOLERANCE:
-        raise PlanFormatError(
-            f"{where}.s: must lie in [0, {L:.6g}] (edge e{fc.edge}), got {fc.s!r}"
+        raise PlanFileError(
+            plan.source,
+            [(f"{where}.s", f"must lie in [0, {L:.6g}] (edge e{fc.edge}), got {fc.s!r}")],
         )
     p_O = poly.edge_point(fc.edge, min(max(fc.s, 0.0), L))
     err = min(float(np.hypot(*(transform_points(X, p_O) - fc.p_W))) for X in X_options)
     if err > POINT_TOLERANCE:
-        raise PlanFormatError(
-            f"{where}.point: {fc.p_W.tolist()} is {err:.4g} m from e{fc.edge} at s={fc.s:.6g} "
-            "at the step's pose"
+        raise PlanFileError(
+            plan.source,
+            [
+                (
+                    f"{where}.point",
+                    f"{fc.p_W.tolist()} is {err:.4g} m from e{fc.edge} at s={fc.s:.6g} "
+                    "at the step's pose",
+                )
+            ],
         )
     return ObjectContact(
         fc.edge, fc.s, p_O, poly.normals[fc.edge].copy(), rotate_vectors(-X_force[2], fc.f_W)
@@ -203,8 +212,8 @@ def _motion(plan: Plan, i: int, step: PlanStep, X_prev: Pose) -> Motion:
         return Motion("rotation", X_prev, step.X_WO, m.pivot_W)
     if m.type == "translation":
         if abs(float(wrap_angle(step.X_WO[2] - X_prev[2]))) > 1e-6:
-            raise PlanFormatError(
-                f"{plan.source}: steps[{i}].motion: a translation must keep theta"
+            raise PlanFileError(
+                plan.source, [(f"steps[{i}].motion", "a translation must keep theta")]
             )
         return Motion("translation", X_prev, step.X_WO)
     return Motion("prehensile", X_prev, step.X_WO)
@@ -218,16 +227,22 @@ def resolve_plan(scenario: Scenario, plan: Plan, params: ControllerParams) -> li
     (the start of its motion). Transfers must keep the previous step's contacts.
 
     Raises:
-        PlanFormatError: unsuccessful plan, wrong finger count or inconsistent contacts.
+        PlanFileError: unsuccessful plan, wrong finger count or inconsistent contacts.
     """
     if plan.status != "success":
-        raise PlanFormatError(
-            f"{plan.source}: the plan has status {plan.status!r}; nothing to execute"
+        raise PlanFileError(
+            plan.source, [("status", f"the plan has status {plan.status!r}; nothing to execute")]
         )
     if plan.num_fingers != scenario.robot.fingers:
-        raise PlanFormatError(
-            f"{plan.source}: steps have {plan.num_fingers} fingers, the scenario's robot has "
-            f"{scenario.robot.fingers}"
+        raise PlanFileError(
+            plan.source,
+            [
+                (
+                    "steps",
+                    f"steps have {plan.num_fingers} fingers, the scenario's robot has "
+                    f"{scenario.robot.fingers}",
+                )
+            ],
         )
     out: list[ResolvedStep] = []
     X_prev = plan.steps[0].X_WO
@@ -245,9 +260,14 @@ def resolve_plan(scenario: Scenario, plan: Plan, params: ControllerParams) -> li
         else:
             for j, (a, b) in enumerate(zip(prev_fingers, fingers, strict=True)):
                 if (a is None) != (b is None) or (a is not None and not a.same_point(b)):
-                    raise PlanFormatError(
-                        f"{plan.source}: steps[{i}].fingers[{j}]: a transfer must keep the "
-                        "previous step's finger contacts"
+                    raise PlanFileError(
+                        plan.source,
+                        [
+                            (
+                                f"steps[{i}].fingers[{j}]",
+                                "a transfer must keep the previous step's finger contacts",
+                            )
+                        ],
                     )
             motion = _motion(plan, i, st, X_prev)
             d = np.asarray(st.X_WO) - np.asarray(X_prev)

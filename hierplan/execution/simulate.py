@@ -359,7 +359,7 @@ def build_simulation(
         add_systems: called with the builder before it is built (e.g. to add a visualizer).
 
     Raises:
-        PlanFormatError: when the plan does not fit the scenario.
+        PlanFileError: when the plan does not fit the scenario.
     """
     builder = DiagramBuilder()
     h = add_planar_system(builder, scenario, plant_params)
@@ -413,7 +413,7 @@ def simulate(
     """Executes ``plan`` in the plant of ``scenario`` (see module doc for the criteria).
 
     Raises:
-        PlanFormatError: when the plan is unsuccessful or does not fit the scenario.
+        PlanFileError: when the plan is unsuccessful or does not fit the scenario.
     """
     params = params or SimulationParams()
     setup = build_simulation(

@@ -144,6 +144,36 @@ def cmd_show(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# ----------------------------------------------------------------------------------- rcg
+
+
+def _rcg_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", type=Path, metavar="SCENARIO", help="YAML file")
+    p.add_argument(
+        "--pose-index",
+        type=int,
+        required=True,
+        metavar="I",
+        help="pose of the object-pose path to draw (negative: from the end)",
+    )
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    p.add_argument("--surface-discretization", type=int, default=None, metavar="N")
+    p.add_argument("--poses-per-state", type=int, default=None, metavar="K")
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--dpi", type=int, default=150, help="resolution (default: 150)")
+
+
+@command(
+    "rcg",
+    "draw the robot contact space of one pose of the pose path (paper Fig. 2) to DIR",
+    _rcg_arguments,
+)
+def cmd_rcg(args: argparse.Namespace) -> int:
+    from hierplan.viz.rcg_figure import run_rcg
+
+    return run_rcg(args)
+
+
 # ------------------------------------------------------------------- plan, check, bench
 
 

@@ -646,3 +646,13 @@ def test_rcg_figure_png(tumble):
     assert grid.shape == (13, 13)
     # grid[c2][c1]: the transpose of cells[c1][c2]; the pair space is symmetric.
     np.testing.assert_array_equal(grid, grid.T)
+
+
+def test_rcg_command_rejects_bad_input_and_writes_nothing(tmp_path, repo):
+    from hierplan import cli
+
+    out = tmp_path / "out"
+    args = ["rcg", str(repo / "models" / "tumble.yaml"), "--pose-index", "0", "--out", str(out)]
+    assert cli.main([*args, "--surface-discretization", "1"]) == 2
+    assert cli.main([*args[:1], str(tmp_path / "missing.yaml"), *args[2:]]) == 2
+    assert not out.exists()

@@ -15,7 +15,10 @@ Rendering uses the object-oriented matplotlib API to PNG bytes, like
 
 from __future__ import annotations
 
+import argparse
 import io
+import sys
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -184,3 +187,53 @@ def rcg_png(
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     return buf.getvalue()
+
+
+def run_rcg(args: argparse.Namespace) -> int:
+    """``hierplan rcg SCENARIO --pose-index I --out DIR``: Fig. 2 of pose ``I`` of the pose path.
+
+    Runs the object-contact and object-pose stages (with the scenario's planner settings, or the
+    overrides in ``args``), takes pose ``I`` of the pose path (negative counts from the end) and
+    writes ``DIR/<scenario>_rcg_pose<I>.png``. Exit codes: 0 written, 1 an earlier stage found no
+    path, 2 bad input (including an index outside the path).
+    """
+    from hierplan.io import write_atomic
+    from hierplan.planners.object_contact import plan_object_contacts
+    from hierplan.planners.object_pose import plan_object_poses
+    from hierplan.scenario import load_scenario
+
+    for flag, value, low in (
+        ("--surface-discretization", args.surface_discretization, 3),
+        ("--poses-per-state", args.poses_per_state, 1),
+        ("--seed", args.seed, 0),
+    ):
+        if value is not None and value < low:
+            print(f"{flag} must be >= {low}, got {value}", file=sys.stderr)
+            return 2
+    scenario = load_scenario(args.scenario).with_planner(
+        surface_discretization=args.surface_discretization,
+        poses_per_state=args.poses_per_state,
+        random_seed=args.seed,
+    )
+    oc = plan_object_contacts(scenario)
+    if not oc:
+        print(f"object-contact stage: {oc.reason}", file=sys.stderr)
+        return 1
+    op = plan_object_poses(scenario, oc.path)
+    if not op:
+        print(f"object-pose stage: {op.reason}", file=sys.stderr)
+        return 1
+    count = len(op.path)
+    i = args.pose_index
+    if not -count <= i < count:
+        print(
+            f"--pose-index {i} is outside the pose path of {count} poses "
+            f"(0..{count - 1}, or -{count}..-1 from the end)",
+            file=sys.stderr,
+        )
+        return 2
+    i %= count
+    node = op.path[i]
+    png = rcg_png(scenario, node.pose, node.state, dpi=args.dpi)
+    print(write_atomic(Path(args.out) / f"{scenario.name}_rcg_pose{i}.png", png))
+    return 0

@@ -194,6 +194,27 @@ def cmd_check(args: argparse.Namespace) -> int:
     return run_check(args)
 
 
+# ------------------------------------------------------------------------------ simulate
+
+
+def _simulate_arguments(p: argparse.ArgumentParser) -> None:
+    from hierplan.execution.run import add_simulate_arguments
+
+    add_simulate_arguments(p)
+
+
+@command(
+    "simulate",
+    "run a plan in the Drake plant; write DIR/execution.json and HTML recordings; "
+    "exit 0 if the object reaches the goal, 1 if not, 2 on bad input",
+    _simulate_arguments,
+)
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from hierplan.execution.run import run_simulate
+
+    return run_simulate(args)
+
+
 # ---------------------------------------------------------------------------------- main
 
 

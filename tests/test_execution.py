@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -359,3 +360,57 @@ def test_follows_sequence_needs_order():
     a, b, c = frozenset({"a"}), frozenset({"b"}), frozenset({"c"})
     assert follows_sequence([a, b, c], [a, c, b, a, c]) == (True, None)
     assert follows_sequence([a, b, c], [c, b, a]) == (False, b)
+
+
+# ------------------------------------------------------------------------------------ CLI
+
+
+def _write_push_files(tmp_path, max_force=10.0, doc=None):
+    from handmade_plans import PUSH_YAML, TABLE
+
+    sc_path = tmp_path / "push.yaml"
+    sc_path.write_text(PUSH_YAML.format(max_force=max_force) + TABLE.format(table_mu=0.5))
+    plan_path = tmp_path / "plan.json"
+    plan_path.write_text(json.dumps(doc or push_plan(push_scenario(max_force))))
+    return sc_path, plan_path
+
+
+def test_cli_simulate_writes_the_report_and_exits_0_at_the_goal(tmp_path, capsys):
+    from hierplan.cli import main
+
+    sc_path, plan_path = _write_push_files(tmp_path)
+    code = main(
+        ["simulate", str(sc_path), str(plan_path), "--out", str(tmp_path / "o"), "--no-html"]
+    )
+    assert code == 0
+    report = json.loads((tmp_path / "o" / "execution.json").read_text())
+    assert report["success"] is True and report["position_error_m"] < 5e-3
+    assert not (tmp_path / "o" / "execution.html").exists()
+    assert "SUCCESS: push" in capsys.readouterr().out
+
+
+def test_cli_simulate_exits_1_when_the_goal_is_missed(tmp_path):
+    from hierplan.cli import main
+
+    sc_path, plan_path = _write_push_files(tmp_path, max_force=2.0)
+    code = main(["simulate", str(sc_path), str(plan_path), "--out", str(tmp_path), "--no-html"])
+    assert code == 1
+    assert json.loads((tmp_path / "execution.json").read_text())["success"] is False
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ((["scenario"], "tumble"), "the plan is for 'tumble', not 'push'"),
+        ((["steps", 1, "fingers", 0, "edge"], "v1"), r"edge: must be a feature name e<i>"),
+    ],
+)
+def test_cli_simulate_exits_2_on_a_bad_plan(tmp_path, capsys, change, message):
+    from hierplan.cli import main
+
+    doc = with_change(push_plan(push_scenario()), *change)
+    sc_path, plan_path = _write_push_files(tmp_path, doc=doc)
+    code = main(["simulate", str(sc_path), str(plan_path), "--out", str(tmp_path / "o")])
+    assert code == 2
+    assert re.search(message, capsys.readouterr().err)
+    assert not (tmp_path / "o").exists()

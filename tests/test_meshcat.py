@@ -175,3 +175,14 @@ def test_recordings_render_in_headless_chromium_showing_the_object(tmp_path):
     end = _project(sc, result.X_final[:2])
     np.testing.assert_allclose([xs.mean(), ys.mean()], end, atol=15)
     assert end[0] - _project(sc, sc.X_WO_start[:2])[0] > 40
+
+
+def test_live_view_follows_the_simulation(meshcat):
+    from hierplan.execution.simulate import SimulationParams
+    from hierplan.viz.meshcat_scene import add_live_view
+
+    sc = push_scenario()
+    r = simulate(sc, parse_plan(push_plan(sc)), add_systems=add_live_view(meshcat, sc))
+    assert r.success
+    assert meshcat.HasPath("/hierplan/object") and meshcat.HasPath("/hierplan/fingers/0")
+    assert SimulationParams().realtime_rate == 0.0  # the hook alone does not pace the run

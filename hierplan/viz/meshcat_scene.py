@@ -18,6 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.geometry import Cylinder, Meshcat, MeshcatCone, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from hierplan.geometry import ConvexPolygon
 from hierplan.scenario import Scenario
@@ -247,3 +248,59 @@ class ScenarioScene:
                 f"{path}/head", RigidTransform([0.0, 0.0, length - head]), time
             )
             self.meshcat.SetProperty(f"{path}/head", "scale", [head, head, head], time)
+
+
+def add_live_view(meshcat: Meshcat, scenario: Scenario, period: float = 1.0 / 30.0):  # noqa: ANN201
+    """An ``add_systems`` hook for :func:`hierplan.execution.simulate.simulate` that shows the
+    simulation live in ``meshcat``: object, fingers and their contact forces every ``period``."""
+
+    def add(builder, handles, controller) -> None:  # noqa: ANN001 - Drake builder, plant handles
+        viewer = builder.AddSystem(LiveScene(meshcat, scenario, handles, period))
+        builder.Connect(handles.plant.get_state_output_port(), viewer.get_input_port(0))
+        builder.Connect(
+            handles.plant.get_generalized_contact_forces_output_port(handles.finger_instance),
+            viewer.get_input_port(1),
+        )
+
+    return add
+
+
+class LiveScene(LeafSystem):
+    """Publishes the plant state to a :class:`ScenarioScene` periodically.
+
+    Ports:
+        input ``plant_state``: the plant's state.
+        input ``finger_contact_forces``: generalized contact forces of the finger joints.
+    """
+
+    def __init__(self, meshcat: Meshcat, scenario: Scenario, handles, period: float) -> None:  # noqa: ANN001
+        super().__init__()
+        self.scene = ScenarioScene(meshcat, scenario, handles.params.finger_radius)
+        self.meshcat = meshcat
+        self._q = handles.object_joint.position_start()
+        self._qf = [(jx.position_start(), jz.position_start()) for jx, jz in handles.finger_joints]
+        v0 = handles.plant.num_velocities(handles.object_instance)
+        self._vf = [
+            (jx.velocity_start() - v0, jz.velocity_start() - v0) for jx, jz in handles.finger_joints
+        ]
+        self.rho = handles.params.finger_radius
+        self.DeclareVectorInputPort("plant_state", handles.plant.num_multibody_states())
+        self.DeclareVectorInputPort(
+            "finger_contact_forces", handles.plant.num_velocities(handles.finger_instance)
+        )
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
+
+    def _publish(self, context) -> EventStatus:  # noqa: ANN001
+        x = self.get_input_port(0).Eval(context)
+        g = self.get_input_port(1).Eval(context)
+        self.scene.set_object_pose(x[self._q : self._q + 3])
+        P = [np.array([x[a], x[b]]) for a, b in self._qf]
+        self.scene.set_fingers(P)
+        F = [-np.array([g[a], g[b]]) for a, b in self._vf]
+        pts = [
+            p + self.rho * f / np.hypot(*f) if np.hypot(*f) > 0 else None
+            for p, f in zip(P, F, strict=True)
+        ]
+        self.scene.set_forces(pts, F, min_force=0.05)
+        self.meshcat.SetSimulationTime(context.get_time())
+        return EventStatus.Succeeded()

@@ -12,6 +12,7 @@ scrub and change the speed.
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -35,8 +36,14 @@ DEFAULT_FPS = 30.0
 
 
 def new_meshcat() -> Meshcat:
-    """A headless Meshcat instance on a free port (for writing recordings)."""
-    return Meshcat(MeshcatParams(port=None, show_stats_plot=False))
+    """A headless Meshcat instance on a free port (for writing recordings), started quietly."""
+    log = logging.getLogger("drake")
+    level = log.level
+    log.setLevel(logging.WARNING)
+    try:
+        return Meshcat(MeshcatParams(port=None, show_stats_plot=False))
+    finally:
+        log.setLevel(level)
 
 
 def _write(meshcat: Meshcat, path: str | Path) -> Path:

@@ -8,18 +8,6 @@ import re
 
 import numpy as np
 import pytest
-from handmade_plans import (
-    DELETE,
-    TIPPED,
-    finger,
-    push_plan,
-    push_scenario,
-    tilt_plan,
-    tilt_scenario,
-    tumble90_plan,
-    tumble90_scenario,
-    with_change,
-)
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
@@ -30,6 +18,18 @@ from hierplan.execution.controller import (
     advance_pose,
     motion_progress,
     resolve_plan,
+)
+from hierplan.execution.handmade import (
+    DELETE,
+    TIPPED,
+    finger,
+    push_plan,
+    push_scenario,
+    tilt_plan,
+    tilt_scenario,
+    tumble90_plan,
+    tumble90_scenario,
+    with_change,
 )
 from hierplan.execution.plan_reader import loads_plan, parse_plan
 from hierplan.execution.plant import (
@@ -366,7 +366,7 @@ def test_follows_sequence_needs_order():
 
 
 def _write_push_files(tmp_path, max_force=10.0, doc=None):
-    from handmade_plans import PUSH_YAML, TABLE
+    from hierplan.execution.handmade import PUSH_YAML, TABLE
 
     sc_path = tmp_path / "push.yaml"
     sc_path.write_text(PUSH_YAML.format(max_force=max_force) + TABLE.format(table_mu=0.5))

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from handmade_plans import push_plan, push_scenario, tilt_plan, tilt_scenario
 from pydrake.geometry import Meshcat, MeshcatParams
 
 from hierplan.execution.controller import ControllerParams
+from hierplan.execution.handmade import push_plan, push_scenario, tilt_plan, tilt_scenario
 from hierplan.execution.plan_reader import parse_plan
 from hierplan.execution.simulate import simulate
 from hierplan.geometry import ConvexPolygon, transform_points

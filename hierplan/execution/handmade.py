@@ -1,4 +1,7 @@
-"""Small scenarios and plans written by hand in the plan-file format, for execution tests.
+"""Small scenarios and plans written by hand in the plan-file format.
+
+They exercise the execution layer without the planner (tests, the simulation benchmark) and
+show what a plan file looks like. Each ``*_plan`` returns the plan's JSON document.
 
 ``push``: a 0.1 m cube of 0.5 kg on a table (friction 0.5) pushed 0.1 m to the right by one
 finger on its left face. Sliding needs ``mu m g = 2.45 N``; the plan's finger force is 3 N.

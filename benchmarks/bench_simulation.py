@@ -1,0 +1,98 @@
+"""Simulation speed: simulated seconds per wall-clock second of plan execution in the plant.
+
+Runs the hand-made plans of :mod:`hierplan.execution.handmade` (a push, a tilt and back, a
+90-degree tumble) and any ``--plan SCENARIO PLAN`` pairs (e.g. planner output for
+``models/tumble.yaml``), for several plant time steps and contact models, and prints one row per
+run: outcome, final pose error, simulated and wall-clock time and their ratio.
+
+    python benchmarks/bench_simulation.py
+    python benchmarks/bench_simulation.py --plan models/tumble.yaml out/plan.json --repeat 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+from dataclasses import replace
+from pathlib import Path
+
+
+def _cases(extra: list[tuple[str, str]]) -> list[tuple[str, object, object]]:
+    from hierplan.execution import handmade
+    from hierplan.execution.plan_reader import parse_plan, read_plan
+    from hierplan.scenario import load_scenario
+
+    out = []
+    for name, make_sc, make_plan in (
+        ("push", handmade.push_scenario, handmade.push_plan),
+        ("tilt", handmade.tilt_scenario, handmade.tilt_plan),
+        ("tumble90", handmade.tumble90_scenario, handmade.tumble90_plan),
+    ):
+        sc = make_sc()
+        out.append((name, sc, parse_plan(make_plan(sc), f"{name} (hand-made)")))
+    for sc_path, plan_path in extra:
+        sc = load_scenario(sc_path)
+        out.append((Path(plan_path).parent.name or sc.name, sc, read_plan(plan_path)))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--plan",
+        nargs=2,
+        action="append",
+        default=[],
+        metavar=("SCENARIO", "PLAN"),
+        help="also run this plan file (repeatable)",
+    )
+    parser.add_argument(
+        "--time-steps",
+        type=float,
+        nargs="+",
+        default=[0.001, 0.002, 0.005],
+        metavar="DT",
+        help="plant time steps to try (default: 0.001 0.002 0.005)",
+    )
+    parser.add_argument(
+        "--contact-models",
+        nargs="+",
+        default=["point", "hydroelastic"],
+        choices=["point", "hydroelastic"],
+        help="contact models to try (default: both)",
+    )
+    parser.add_argument("--repeat", type=int, default=1, help="runs per row; the best is shown")
+    args = parser.parse_args(argv)
+
+    from hierplan.execution.plant import PlantParams
+    from hierplan.execution.simulate import simulate
+
+    print(f"# {platform.processor() or platform.machine()}, Python {platform.python_version()}")
+    header = (
+        f"{'case':<10} {'dt ms':>5} {'contact':<12} {'ok':<3} {'err mm':>7} {'err deg':>7} "
+        f"{'sim s':>6} {'wall s':>7} {'sim/wall':>8}"
+    )
+    print(header)
+    print("-" * len(header))
+    for name, sc, plan in _cases(args.plan):
+        for model in args.contact_models:
+            for dt in args.time_steps:
+                params = replace(PlantParams(), time_step=dt, contact_model=model)
+                best = None
+                for _ in range(max(1, args.repeat)):
+                    r = simulate(sc, plan, plant_params=params)
+                    if best is None or r.wall_time < best.wall_time:
+                        best = r
+                ok = "yes" if best.success else "NO"
+                print(
+                    f"{name:<10} {1000 * dt:>5.1f} {model:<12} {ok:<3} "
+                    f"{1000 * best.position_error:>7.2f} {math.degrees(best.angle_error):>7.2f} "
+                    f"{best.sim_time:>6.2f} {best.wall_time:>7.2f} {best.realtime_factor:>8.1f}",
+                    flush=True,
+                )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

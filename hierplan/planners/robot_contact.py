@@ -761,7 +761,8 @@ def plan_robot_contacts(
         surface_discretization: robot contact points; default ``scenario.planner``'s.
         finger_radius: radius of the finger disc of the accessibility test.
         solver: a force solver to reuse (its counters keep running); a new one by default.
-        time_limit_s: wall-clock budget; the result is TIMEOUT when it runs out.
+        time_limit_s: wall-clock budget (default: ``scenario.planner.time_limit_s``); the
+            result is TIMEOUT when it runs out.
 
     Returns:
         The result; its status says whether a path was found.
@@ -776,6 +777,8 @@ def plan_robot_contacts(
     points = robot_contact_points(scenario.object.polygon, n_c)
     solver = solver or ForceFeasibilitySolver()
     solved0, clar0, total0 = solver.programs_solved, solver.clarabel_time_s, solver.total_time_s
+    if time_limit_s is None:
+        time_limit_s = scenario.planner.time_limit_s
     ctx = _Context(scenario, points, finger_radius, solver, _Budget(time_limit_s))
     n = scenario.robot.fingers
     G = nx.DiGraph()
@@ -834,7 +837,9 @@ def plan_robot_contacts(
             )
     path = fewest_steps_path(G, start, goal, _finger_count)
     if path is None:
-        return finish(RobotContactStatus.NO_PATH, _no_path_reason(G, start, transfers, pds), [])
+        return finish(
+            RobotContactStatus.NO_PATH, _no_path_reason(G, start, transfers, pds, ctx.max_force), []
+        )
     try:
         steps = _steps(ctx, path, pds, transfers)
     except _TimeoutError:
@@ -997,7 +1002,7 @@ def _add_transfer_edges(
 
 
 def _no_path_reason(
-    G: nx.DiGraph, start: Node, transfers: list[_Transfer], pds: list[_PoseData]
+    G: nx.DiGraph, start: Node, transfers: list[_Transfer], pds: list[_PoseData], max_force: float
 ) -> str:
     reach = nx.descendants(G, start) | {start}
     far = max(j for j, _ in reach)
@@ -1019,11 +1024,22 @@ def _no_path_reason(
         return f"{head}: {tr.reason}"
     ok = [fs for fs, v in tr.feasible.items() if v]
     reachable = {_key(c) for j, c in reach if j == far}
-    if not ok:
-        tried = len(tr.feasible)
+    if not tr.feasible:
+        a = sum(pds[far].stable.values())
+        b = sum(pds[far + 1].stable.values())
         return (
-            f"{head}: none of the {tried} finger sets stabilisable at both poses can produce "
-            f"the motion wrench within max_force"
+            f"{head}: no finger set is stabilisable at both poses ({a} finger sets at pose "
+            f"{far}, {b} at pose {far + 1}, none in common)"
+        )
+    if not ok:
+        test = (
+            "hold the object by themselves in force closure"
+            if tr.prehensile
+            else "produce the motion wrench of eq. (3)"
+        )
+        return (
+            f"{head}: none of the {len(tr.feasible)} finger sets stabilisable at both poses can "
+            f"{test} with finger forces <= {max_force:g} N"
         )
     return (
         f"{head} from the finger contacts reachable at pose {far}: {len(ok)} finger sets "

@@ -591,6 +591,22 @@ def test_making_contacts_carry_no_force(tumble):
     assert r.status is RobotContactStatus.NO_PATH and "would penetrate" in r.reason
 
 
+def test_lifting_the_box_inside_the_shelf_has_no_grasp(shelf):
+    """Lifted 2 mm off the board and the wall, the box is free but a finger disc fits neither beside the wall nor
+    under the upper board: no two reachable points hold it alone, so the lift has no finger set
+    that is a node at both poses."""
+    X0 = shelf.X_WO_start
+    X1 = X0 + [0.002, 0.002, 0.0]
+    s0 = detect_contact_state(shelf, X0)
+    poses = [PN(X0, s0), PN(X1, detect_contact_state(shelf, X1)), PN(X0, s0)]
+    assert poses[1].state == frozenset()
+    motions = [translation(X0, X1), Motion("prehensile", X1, X0)]
+    r = plan_robot_contacts(shelf, poses, motions, surface_discretization=20)
+    assert r.status is RobotContactStatus.NO_PATH
+    assert "no finger set is stabilisable at both poses" in r.reason
+    assert not any(v[0] == 1 for v in r.graph)  # not one node at the lifted pose
+
+
 def test_prehensile_disabled_blocks_the_carry(shelf):
     no_grasp = replace(shelf, planner=replace(shelf.planner, prehensile=False))
     poses, motions = shelf_path(no_grasp)

@@ -27,6 +27,12 @@ robot:
   max_force: 10.0
 start: [0.0, 0.35, 0.0]
 goal: [0.60, 0.15, 0.0]
+seeds:
+  # Box in the corner of the shelf board and the back wall (the start).
+  - - {obstacle: shelf, object: e0, fixed: e2}
+    - {obstacle: wall, object: e3, fixed: e1}
+  # Box lying on the table.
+  - - {obstacle: table, object: e0, fixed: e2}
 planner:
   poses_per_state: 5
   surface_discretization: 12

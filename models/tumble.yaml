@@ -21,6 +21,21 @@ robot:
   max_force: 20.0
 start: [0.0, 0.10, 0.0]
 goal: [0.50, 0.08, -1.5707963267948966]
+seeds:
+  # Box in the corner of table and block (standing, right side against the block's left face).
+  - - {obstacle: table, object: e0, fixed: e2}
+    - {obstacle: block, object: e1, fixed: e3}
+  # Box pivoting on its bottom-right corner, leaning on the block's top-left corner.
+  - - {obstacle: table, object: v1, fixed: e2}
+    - {obstacle: block, object: e1, fixed: v3}
+  # Box lying on its right side on top of the block.
+  - - {obstacle: block, object: e1, fixed: e2}
+  # Box leaning on the block's top-right corner, its far corner on the table.
+  - - {obstacle: table, object: v2, fixed: e2}
+    - {obstacle: block, object: e1, fixed: v2}
+  # Box lying on its right side on the table against the block's right face.
+  - - {obstacle: table, object: e1, fixed: e2}
+    - {obstacle: block, object: e0, fixed: e1}
 planner:
   poses_per_state: 5
   surface_discretization: 12

@@ -307,8 +307,11 @@ def build_geometric_validity_program(
 
     so that the constraint count is, with ``n`` object and ``n_k`` obstacle vertices, ``E`` the
     equalities (1 per vertex-edge, edge-vertex and edge-edge PC, 2 per vertex-vertex PC) and
-    ``R`` the range rows (1 per vertex-edge and edge-vertex PC, 2 per edge-edge PC):
-    ``sum_k (n + n_k - |on-line vertices of k|) + E + R`` generic constraints plus bounding boxes.
+    ``R`` the range rows (2 per PC but vertex-vertex):
+    ``sum_k (n - |object vertices on k's line|) + sum_{k with a moving line} (n_k - |obstacle
+    vertices on k's line|) + E + R`` generic constraints plus one bounding box for the pose and
+    one per separator. For a vertex-edge or edge-edge PC the line is the obstacle's own edge,
+    fixed, so its obstacle rows are constants: they are checked here and not added.
 
     Every variable is bounded: ``(x, y)`` to the obstacles' bounding box grown by twice the
     object's radius, ``theta`` to ``theta0 +- pi`` (or fixed), ``phi_k`` to ``+-3 pi`` and ``c_k``
@@ -323,7 +326,8 @@ def build_geometric_validity_program(
     Raises:
         ValueError: when ``state`` cannot be realised by any pose for a combinatorial reason (two
             PCs on one obstacle, one PC containing another, or edge-edge PCs that demand
-            different orientations).
+            different orientations, or an obstacle vertex within the margin of a PC's fixed
+            line).
     """
     poly = scenario.object.polygon
     if not is_normalized(state, poly, scenario.obstacle_polygons):
@@ -441,11 +445,12 @@ def build_geometric_validity_program(
                 add("separation", n @ p - c >= m, f"separation[{name}]: object v{i}")
         for j, q in enumerate(obs.vertices):
             if j not in obs_on:
-                add(
-                    "separation",
-                    n @ q - c <= (-m if pc else 0.0),
-                    f"separation[{name}]: {name} v{j}",
-                )
+                formula = n @ q - c <= (-m if pc else 0.0)
+                if isinstance(formula, bool | np.bool_):  # the obstacle's own, constant line
+                    if not formula:
+                        raise ValueError(f"{name} v{j} lies within the margin of {pc}'s line")
+                    continue
+                add("separation", formula, f"separation[{name}]: {name} v{j}")
     weights = np.array([1.0, 1.0, r * r])
     cost = prog.AddQuadraticErrorCost(np.diag(weights), p0, X)
     return GeometricValidityProgram(
@@ -560,7 +565,12 @@ class ValidityChecker:
 
     def solve_from(self, state: ContactState, p0: Pose, X_init: Pose | None = None) -> Pose | None:
         """One IPOPT solve towards ``p0``; the pose only if :func:`realizes` confirms it."""
-        handle = build_geometric_validity_program(self.scenario, state, p0, self._nearby(state, p0))
+        try:
+            handle = build_geometric_validity_program(
+                self.scenario, state, p0, self._nearby(state, p0)
+            )
+        except ValueError:  # not realisable for a combinatorial reason: nothing to solve
+            return None
         X, _ = solve_geometric_validity(handle, self.scenario, p0 if X_init is None else X_init)
         self.programs_solved += 1
         if X is None:

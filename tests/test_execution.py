@@ -414,3 +414,33 @@ def test_cli_simulate_exits_2_on_a_bad_plan(tmp_path, capsys, change, message):
     assert code == 2
     assert re.search(message, capsys.readouterr().err)
     assert not (tmp_path / "o").exists()
+
+
+def test_parked_fingers_wait_clear_of_the_objects_later_motion():
+    """Before the tumble the fingers wait above the whole sweep of the box, not just its top."""
+    from hierplan.execution.controller import default_finger_parks, swept_polygons
+    from hierplan.execution.routes import point_inside
+
+    sc = tumble90_scenario()
+    params = ControllerParams()
+    steps = resolve_plan(sc, parse_plan(tumble90_plan(sc)), params)
+    sweeps = swept_polygons(sc, steps, 0.01)
+    assert len(sweeps) == len(steps) and sweeps[-1] == []
+    parks = default_finger_parks(sc, params, sweeps[0])
+    # the 0.08 x 0.16 box turning about (0.04, 0) reaches sqrt(0.08^2 + 0.16^2) = 0.179 m up
+    assert parks[:, 1].min() > 0.179 + 0.01
+    assert not any(point_inside(p, q, 0.0) for p in parks for q in sweeps[0])
+    unswept = default_finger_parks(sc, params)
+    assert unswept[:, 1] == pytest.approx(0.16 + params.park_distance)
+
+
+@pytest.mark.parametrize("name", ["push_plan", "tumble_plan", "grasp_plan"])
+def test_plans_written_for_the_validator_execute(name):
+    """The validator's hand-made plans (a push, a one-finger tumble, a prehensile lift) reach
+    their goals in simulation: an independent author of the same file format."""
+    import plan_builders
+
+    sc, doc = getattr(plan_builders, name)()
+    r = simulate(sc, parse_plan(doc, name))
+    assert r.success and r.states_followed, r.summary()
+    assert r.within_force_limit

@@ -43,7 +43,13 @@ from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSys
 
 from hierplan.execution.plan_reader import FingerContact, Plan, PlanStep
 from hierplan.execution.plant import PlanarPlant
-from hierplan.execution.routes import TimedPath, concatenate, finger_route
+from hierplan.execution.routes import (
+    TimedPath,
+    concatenate,
+    finger_route,
+    inflate_convex,
+    point_inside,
+)
 from hierplan.geometry import (
     Pose,
     inverse_transform_points,
@@ -400,16 +406,74 @@ def arrive_route(
     )
 
 
+PARK_STEP = 0.01
+"""Distance (m) by which a park point is pushed further out until it is clear of later motion."""
+PARK_MAX = 0.5
+"""Farthest (m) a park point is pushed; past it the finger parks at ``park_distance``."""
+
+
+def swept_polygons(
+    scenario: Scenario, steps: list[ResolvedStep], margin: float, spacing: float = 0.005
+) -> list[list[np.ndarray]]:
+    """Per step ``k``, the object's polygons (world, inflated by ``margin``) along every transfer
+    after step ``k``, sampled so that no vertex moves more than ``spacing`` between samples.
+
+    A parked finger must stay out of these so the moving object does not run into it.
+    """
+    poly = scenario.object.polygon
+    per_step: list[list[np.ndarray]] = []
+    for st in steps:
+        samples: list[np.ndarray] = []
+        m = st.motion
+        if m is not None:
+            travel = contact_displacement_scale(m, list(poly.vertices))
+            n = max(1, int(np.ceil(travel / spacing)))
+            for j in range(n + 1):
+                samples.append(inflate_convex(poly.at(m.pose_at(j / n)), margin))
+        per_step.append(samples)
+    out: list[list[np.ndarray]] = []
+    later: list[np.ndarray] = []
+    for k in range(len(steps) - 1, -1, -1):
+        out.append(list(later))
+        later = per_step[k] + later
+    return out[::-1]
+
+
+def clear_point(
+    base: np.ndarray, direction: np.ndarray, d0: float, keep_clear: list[np.ndarray]
+) -> np.ndarray:
+    """``base + d u`` for the smallest ``d = d0 + i PARK_STEP <= PARK_MAX`` outside every polygon
+    of ``keep_clear`` (``u`` the unit ``direction``); ``base + d0 u`` if none is."""
+    u = np.asarray(direction, float) / float(np.hypot(*direction))
+    d = d0
+    while d <= PARK_MAX + 1e-12:
+        p = base + d * u
+        if not any(point_inside(p, q, 0.0) for q in keep_clear):
+            return p
+        d += PARK_STEP
+    return base + d0 * u
+
+
 def leave_route(
-    params: ControllerParams, rho: float, delta: float, t: float, X: Pose, c: ObjectContact
+    params: ControllerParams,
+    rho: float,
+    delta: float,
+    t: float,
+    X: Pose,
+    c: ObjectContact,
+    keep_clear: list[np.ndarray] = (),
 ) -> tuple[list[TimedPath], np.ndarray]:
     """Timed paths lifting a finger off contact ``c`` along the normal, and its park point.
 
-    To ``clearance`` at ``approach_speed``, then to ``park_distance`` at ``finger_speed``.
+    To ``clearance`` at ``approach_speed``, then at ``finger_speed`` to the park point: the first
+    point along the normal, from ``park_distance`` out, that lies outside ``keep_clear`` (see
+    :func:`swept_polygons`).
     """
     here = hold_point(X, c, rho, delta)
     lift = finger_point(X, c, rho + params.clearance)
-    park = finger_point(X, c, rho + params.park_distance)
+    park = clear_point(
+        finger_point(X, c, rho), rotate_vectors(X[2], c.n_O), params.park_distance, keep_clear
+    )
     paths = concatenate(
         [
             TimedPath(np.array([here, lift]), t, params.approach_speed),
@@ -519,8 +583,9 @@ class PlanController(LeafSystem):
         self._xd_index = handles.finger_state_indices()
         self._nq_act = 2 * self.num_fingers
         self._obstacles = [o.polygon.vertices for o in scenario.obstacles]
+        self._sweeps = swept_polygons(scenario, self.steps, self.rho + 0.5 * self.params.clearance)
         if initial_fingers is None:
-            initial_fingers = default_finger_parks(scenario, self.params)
+            initial_fingers = default_finger_parks(scenario, self.params, self._sweeps[0])
         self.initial_fingers = np.asarray(initial_fingers, float).reshape(self.num_fingers, 2)
 
         self._state_in = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
@@ -573,9 +638,9 @@ class PlanController(LeafSystem):
         return arrive_route(self.scenario, self.params, self.rho, self.delta, t, start, X, c)
 
     def _leave_route(
-        self, t: float, X: Pose, c: ObjectContact
+        self, t: float, X: Pose, c: ObjectContact, keep_clear: list[np.ndarray] = ()
     ) -> tuple[list[TimedPath], np.ndarray]:
-        return leave_route(self.params, self.rho, self.delta, t, X, c)
+        return leave_route(self.params, self.rho, self.delta, t, X, c, keep_clear)
 
     def _enter_transit(self, ex: ExecutorState, t: float, X_meas: Pose, phase: int) -> None:
         st = self.steps[ex.step]
@@ -586,7 +651,7 @@ class PlanController(LeafSystem):
             if phase == 0 and old is None and new is not None:
                 ex.routes[i] = self._arrive_route(t, ex.parks[i], X_meas, new)
             elif phase == 1 and old is not None and new is None:
-                ex.routes[i], ex.parks[i] = self._leave_route(t, X_meas, old)
+                ex.routes[i], ex.parks[i] = self._leave_route(t, X_meas, old, self._sweeps[ex.step])
             elif phase == 1 and old is not None and new is not None and not old.same_point(new):
                 up, _ = self._leave_route(t, X_meas, old)
                 lifted = up[0].waypoints[-1]
@@ -719,18 +784,26 @@ class PlanController(LeafSystem):
         return EventStatus.Succeeded()
 
 
-def default_finger_parks(scenario: Scenario, params: ControllerParams) -> np.ndarray:
-    """Starting finger positions: in a row above the object's start pose.
+def default_finger_parks(
+    scenario: Scenario, params: ControllerParams, keep_clear: list[np.ndarray] = ()
+) -> np.ndarray:
+    """Starting finger positions: in a row above the object's start pose, clear of its motion.
 
-    ``p_i = (x_0 + (i - (n - 1) / 2) w, y_top + park_distance)`` with ``w`` the object's width
-    over the number of fingers and ``y_top`` the top of the object at the start pose.
+    ``p_i = (x_0 + (i - (n - 1) / 2) w, y_top + d)`` with ``w`` the object's width over the
+    number of fingers, ``y_top`` the top of the object at the start pose and ``d`` the smallest
+    distance from ``park_distance`` on (:func:`clear_point`) that keeps every finger outside
+    ``keep_clear``.
     """
     V = scenario.object.polygon.at(scenario.X_WO_start)
     n = scenario.robot.fingers
     width = float(V[:, 0].max() - V[:, 0].min())
     x0 = float(np.mean([V[:, 0].max(), V[:, 0].min()]))
-    top = float(V[:, 1].max()) + params.park_distance
-    return np.array([[x0 + (i - (n - 1) / 2) * width / max(n, 1), top] for i in range(n)])
+    top = float(V[:, 1].max())
+    base = [np.array([x0 + (i - (n - 1) / 2) * width / max(n, 1), top]) for i in range(n)]
+    d = max(
+        float(clear_point(b, [0.0, 1.0], params.park_distance, keep_clear)[1] - top) for b in base
+    )
+    return np.array([b + [0.0, d] for b in base])
 
 
 __all__ = [
@@ -742,7 +815,9 @@ __all__ = [
     "advance_pose",
     "arrive_route",
     "hold_point",
+    "clear_point",
     "leave_route",
+    "swept_polygons",
     "default_finger_parks",
     "motion_progress",
     "resolve_plan",

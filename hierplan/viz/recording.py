@@ -25,6 +25,7 @@ from hierplan.execution.controller import (
     finger_point,
     leave_route,
     resolve_plan,
+    swept_polygons,
 )
 from hierplan.execution.plan_reader import Plan
 from hierplan.execution.routes import TimedPath
@@ -76,7 +77,8 @@ def plan_keyframes(
     n = scenario.robot.fingers
     rho = finger_radius
     dt = 1.0 / fps
-    parks = [p for p in default_finger_parks(scenario, params)]
+    sweeps = swept_polygons(scenario, steps, rho + 0.5 * params.clearance)
+    parks = list(default_finger_parks(scenario, params, sweeps[0]))
     contacts = [None] * n
     X = np.asarray(steps[0].X_WO, float)
     frames: list[tuple[float, np.ndarray, list, list, list]] = []
@@ -117,7 +119,7 @@ def plan_keyframes(
                 if phase == 0 and old is None and new is not None:
                     routes[i] = arrive_route(scenario, params, rho, 0.0, t, here, X, new)
                 elif phase == 1 and old is not None and (new is None or not old.same_point(new)):
-                    up, park = leave_route(params, rho, 0.0, t, X, old)
+                    up, park = leave_route(params, rho, 0.0, t, X, old, sweeps[st.index])
                     if new is None:
                         routes[i] = up
                         parks[i] = park

@@ -35,10 +35,14 @@ from hierplan.plan import Plan
 from hierplan.planners.robot_contact import (
     FINGER_RADIUS,
     RobotContactStatus,
+    _Budget,
+    _Context,
     accessible_points,
     fewest_steps_path,
+    finger_support,
     is_force_closure,
     plan_robot_contacts,
+    polar_directions,
     robot_contact_points,
     robot_contact_space,
 )
@@ -592,9 +596,9 @@ def test_making_contacts_carry_no_force(tumble):
 
 
 def test_lifting_the_box_inside_the_shelf_has_no_grasp(shelf):
-    """Lifted 2 mm off the board and the wall, the box is free but a finger disc fits neither beside the wall nor
-    under the upper board: no two reachable points hold it alone, so the lift has no finger set
-    that is a node at both poses."""
+    """Lifted 2 mm off the board and the wall, the box is free, but a finger disc fits neither
+    beside the wall nor under the upper board: no two reachable points hold it alone, so the
+    lift has no finger set that is a node at both poses."""
     X0 = shelf.X_WO_start
     X1 = X0 + [0.002, 0.002, 0.0]
     s0 = detect_contact_state(shelf, X0)
@@ -613,6 +617,72 @@ def test_prehensile_disabled_blocks_the_carry(shelf):
     r = plan_robot_contacts(no_grasp, poses, motions, surface_discretization=12)
     assert r.status is RobotContactStatus.NO_PATH
     assert "prehensile moves are disabled" in r.reason
+
+
+# ------------------------------------------------------------------- infeasibility bounds
+
+
+def test_finger_support_is_the_maximum_over_the_force_sector():
+    rng = np.random.default_rng(7)
+    lam = rng.normal(size=(40, 3))
+    lam /= np.linalg.norm(lam, axis=1)[:, None]
+    P = rng.uniform(-0.2, 0.2, size=(5, 2))
+    ang = rng.uniform(0, 2 * np.pi, size=5)
+    N = np.column_stack([np.cos(ang), np.sin(ang)])
+    mu, fmax, com, R = 0.6, 3.0, np.array([0.01, -0.02]), 0.15
+    h = finger_support(lam, P, N, mu, fmax, com, R)
+    # Dense samples of the sector: magnitudes 0..fmax, angles within atan(mu) of the normal.
+    a = np.linspace(-math.atan(mu), math.atan(mu), 401)
+    rho = np.linspace(0.0, fmax, 41)
+    for i in range(5):
+        base = math.atan2(N[i, 1], N[i, 0])
+        F = rho[:, None, None] * np.stack([np.cos(base + a), np.sin(base + a)], axis=-1)[None]
+        F = F.reshape(-1, 2)
+        r = P[i] - com
+        W = np.column_stack([F, (r[0] * F[:, 1] - r[1] * F[:, 0]) / R])
+        best = (W @ lam.T).max(axis=0)
+        assert np.all(h[:, i] >= best - 1e-12)
+        assert np.all(h[:, i] <= best + 1e-3 * fmax)
+
+
+def test_polar_directions_bound_the_environment():
+    rng = np.random.default_rng(3)
+    for m in (0, 1, 2, 4, 6):
+        G = rng.normal(size=(m, 3))
+        L = polar_directions(G)
+        assert len(L) > 0
+        np.testing.assert_allclose(np.linalg.norm(L, axis=1), 1.0)
+        if m:
+            assert np.all(L @ G.T <= 1e-9)
+
+
+@pytest.mark.parametrize("which", ["tumble", "shelf"])
+def test_refuted_finger_sets_are_infeasible(which, request):
+    """Every set the bounds refute is infeasible for a freshly built program (soundness), and
+    the bounds do refute a good share of the infeasible pairs."""
+    sc = request.getfixturevalue(which)
+    poses, _ = tumble_path(sc, 4) if which == "tumble" else shelf_path(sc)
+    pts = robot_contact_points(sc.object.polygon, 12)
+    refuted = infeasible = 0
+    ctx = _Context(sc, pts, FINGER_RADIUS, None, _Budget(None))
+    for pn in poses:
+        X = np.asarray(pn.pose)
+        env = environment_force_contacts(sc, X, pn.state)
+        pd = ctx.pose_data(0, X, pn.state)
+        for fs in itertools.combinations(range(12), 2):
+            fingers = []
+            for i in fs:
+                p_W, n_W, _ = _edge_geometry(sc, X, pts[i].edge, pts[i].s)
+                fingers.append(finger_contact(f"f{i}", p_W, n_W, sc.robot.friction))
+            h = build_stabilization_program(
+                env + fingers, sc.object.mass, sc.gravity, X[:2], sc.robot.max_force
+            )
+            feasible = solve(h, diagnose=False).feasible
+            infeasible += not feasible
+            if pd.bound.refutes(fs):
+                refuted += 1
+                assert not feasible, (pn.pose, fs)
+    assert refuted >= 0.5 * infeasible > 0
 
 
 # ---------------------------------------------------------------------- force closure, Fig. 2

@@ -58,6 +58,7 @@ Search
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from collections.abc import Callable, Hashable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -72,6 +73,7 @@ from hierplan.contacts import ContactState, state_to_list, state_to_str
 from hierplan.geometry import ConvexPolygon, Pose, rotate_vectors, transform_points
 from hierplan.motion import Motion
 from hierplan.programs.force_feasibility import (
+    K_MIN_FRACTION,
     ForceContact,
     ForceFeasibilitySolver,
     ForceSolution,
@@ -253,6 +255,124 @@ def is_force_closure(
     return bool(np.all(hull.equations[:, -1] < -FORCE_CLOSURE_TOL * scale))
 
 
+# ------------------------------------------------------------------- infeasibility bounds
+
+
+CERTIFICATE_MARGIN = 1e-6
+"""A finger set is refuted without a solve only when its bound misses by more than this (N)."""
+
+
+def _base_directions(count: int = 512) -> np.ndarray:
+    """The 26 directions of ``{-1, 0, 1}^3`` and ``count`` more spread over the unit sphere
+    (a Fibonacci lattice), all unit length."""
+    grid = np.array([d for d in itertools.product((-1.0, 0.0, 1.0), repeat=3) if any(d)])
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    phi = math.pi * (1.0 + math.sqrt(5.0)) * k
+    rho = np.sqrt(1.0 - z * z)
+    fib = np.column_stack([rho * np.cos(phi), rho * np.sin(phi), z])
+    out = np.vstack([grid, fib])
+    return out / np.linalg.norm(out, axis=1)[:, None]
+
+
+_BASE_DIRECTIONS = _base_directions()
+
+
+def _wrench_generators(contacts: Sequence[ForceContact], p_WCm: np.ndarray, R: float) -> np.ndarray:
+    """``(m, 3)`` rays generating the wrenches ``(f_x, f_y, tau / R)`` the contacts can apply.
+
+    A sticking contact contributes the two edges of its friction cone, a sliding one its single
+    admissible direction ``n - s mu t`` (``s`` the slip sign).
+    """
+    rows = []
+    for c in contacts:
+        n, t = c.n_W, c.t_W
+        if c.mode == "sliding":
+            dirs = [n - c.slide_sign * c.mu * t]
+        elif c.mu > 0.0:
+            dirs = [n + c.mu * t, n - c.mu * t]
+        else:
+            dirs = [n]
+        r = c.p_W - p_WCm
+        rows += [(f[0], f[1], (r[0] * f[1] - r[1] * f[0]) / R) for f in dirs]
+    return np.array(rows, dtype=float).reshape(-1, 3)
+
+
+def polar_directions(G: np.ndarray) -> np.ndarray:
+    """Unit directions ``lam`` with ``lam . g <= 0`` for every row ``g`` of ``G`` (some of them).
+
+    Candidates: fixed directions (:func:`_base_directions`), ``-g_i`` and ``+-(g_i x g_j)`` (the
+    facets of a polyhedral cone in 3-D lie in planes through pairs of its rays), kept when they
+    pass.
+    Any such ``lam`` bounds the environment's contribution: ``lam . w_env <= 0``.
+    """
+    cands = [_BASE_DIRECTIONS]
+    if len(G):
+        cands.append(-G)
+        i, j = np.triu_indices(len(G), 1)
+        X = np.cross(G[i], G[j])
+        cands += [X, -X]
+    L = np.vstack(cands)
+    norms = np.linalg.norm(L, axis=1)
+    L = L[norms > 1e-12] / norms[norms > 1e-12, None]
+    if len(G):
+        scale = float(np.max(np.linalg.norm(G, axis=1)))
+        L = L[np.all(L @ G.T <= 1e-12 * scale, axis=1)]
+    return np.unique(np.round(L, 12), axis=0)
+
+
+def finger_support(
+    lam: np.ndarray,
+    p_W: np.ndarray,
+    n_in_W: np.ndarray,
+    mu: float,
+    max_force: float,
+    p_WCm: np.ndarray,
+    R: float,
+) -> np.ndarray:
+    """``h[k, i] = max lam_k . w`` over the wrenches ``w = (f, (r x f) / R)`` of a finger at
+    ``p_W[i]``: ``f`` in its friction cone with ``|f| <= max_force``.
+
+    With ``c = (lam_x - lam_tau r_y / R, lam_y + lam_tau r_x / R)``, ``lam . w = c . f``; over the
+    circular sector the maximum is ``max_force |c|`` when ``c`` points into the cone, else the
+    larger of ``c`` along the two cone edges (or 0).
+    """
+    r = p_W - p_WCm
+    cx = lam[:, 0, None] - lam[:, 2, None] * r[None, :, 1] / R
+    cy = lam[:, 1, None] + lam[:, 2, None] * r[None, :, 0] / R
+    nx, ny = n_in_W[None, :, 0], n_in_W[None, :, 1]
+    cn = cx * nx + cy * ny
+    ct = cx * -ny + cy * nx
+    inside = (cn >= 0.0) & (np.abs(ct) <= mu * cn)
+    edge = np.maximum(np.maximum(cn + mu * ct, cn - mu * ct) / math.hypot(1.0, mu), 0.0)
+    return max_force * np.where(inside, np.hypot(cx, cy), edge)
+
+
+@dataclass(frozen=True, eq=False)
+class _Bound:
+    """Necessary conditions ``sum_{i in T} h[k, i] >= rhs[k]`` for finger set ``T`` to be feasible.
+
+    Equilibrium ``sum w_fingers + w_env + w_g = k d`` (``k = 0`` for stabilisation) with
+    ``lam . w_env <= 0`` gives ``lam . sum w_fingers >= k lam . d - lam . w_g``; for a motion
+    ``lam . d >= 0`` is required and ``k >= k_min``. A set that misses one bound by more than
+    :data:`CERTIFICATE_MARGIN` is infeasible, so it is refuted without a solve.
+    """
+
+    h: np.ndarray
+    rhs: np.ndarray
+
+    def refutes(self, fs: FingerSet) -> bool:
+        if not len(self.rhs):
+            return False
+        if not fs:
+            return bool(np.any(self.rhs > 0.0))
+        if len(fs) == 2:
+            total = self.h[:, fs[0]] + self.h[:, fs[1]]
+        else:
+            total = self.h[:, list(fs)].sum(axis=1)
+        return bool(np.any(total < self.rhs))
+
+
 # ------------------------------------------------------------------------------- per pose
 
 
@@ -268,6 +388,7 @@ class _PoseData:
     n_in_W: np.ndarray
     accessible: np.ndarray
     fingers: dict[int, ForceContact]
+    bound: _Bound | None = None
     stable: dict[FingerSet, bool] = field(default_factory=dict)
     solutions: dict[FingerSet, ForceSolution] = field(default_factory=dict)
 
@@ -311,7 +432,9 @@ class _Context:
         self.max_force = scenario.robot.max_force
         self.mu_finger = scenario.robot.friction
         self.inferred = 0
+        self.refuted = 0
         self.numerical_failures = 0
+        self.radius = scenario.object.polygon.radius
         self._p_O = np.array([p.p_O for p in points]).reshape(-1, 2)
         self._n_O = np.array([p.n_O for p in points]).reshape(-1, 2)
         self._fc: dict[FingerSet, bool] = {}
@@ -326,7 +449,24 @@ class _Context:
             for i in np.flatnonzero(acc)
         }
         env = environment_force_contacts(self.scenario, X, state)
-        return _PoseData(index, X, state, env, p_W, n_in_W, acc, fingers)
+        pd = _PoseData(index, X, state, env, p_W, n_in_W, acc, fingers)
+        pd.bound = self.bound(pd, env, None)
+        return pd
+
+    def bound(
+        self, pd: _PoseData, env: Sequence[ForceContact], direction: np.ndarray | None
+    ) -> _Bound:
+        """The support-function bounds of :class:`_Bound` at pose ``pd`` for ``env``."""
+        R, mg = self.radius, self.mass * self.gravity
+        lam = polar_directions(_wrench_generators(env, pd.X[:2], R))
+        rhs = lam[:, 1] * mg  # -lam . w_g with w_g = (0, -m g, 0)
+        if direction is not None:
+            d = np.array([direction[0], direction[1], direction[2] / R])
+            along = lam @ d
+            keep = along >= 0.0
+            lam, rhs = lam[keep], rhs[keep] + K_MIN_FRACTION * mg * along[keep]
+        h = finger_support(lam, pd.p_W, pd.n_in_W, self.mu_finger, self.max_force, pd.X[:2], R)
+        return _Bound(h, rhs - CERTIFICATE_MARGIN * max(1.0, mg))
 
     def _count(self, sol: ForceSolution) -> bool:
         if sol.status == "numerical_failure":
@@ -342,14 +482,15 @@ class _Context:
     def classify(self, pd: _PoseData, n: int) -> None:
         """Fills ``pd.stable`` for every accessible finger set of size ``<= n`` (bottom-up)."""
         idx = pd.accessible_indices
-        sol = self.stabilize(pd, ())
-        pd.solutions[()] = sol
-        pd.stable[()] = self._count(sol)
-        for size in range(1, n + 1):
+        for size in range(0, n + 1):
             for fs in itertools.combinations(idx, size):
                 if any(pd.stable[fs[:i] + fs[i + 1 :]] for i in range(size)):
                     pd.stable[fs] = True
                     self.inferred += 1
+                    continue
+                if pd.bound.refutes(fs):
+                    pd.stable[fs] = False
+                    self.refuted += 1
                     continue
                 sol = self.stabilize(pd, fs)
                 pd.solutions[fs] = sol
@@ -378,6 +519,7 @@ class _Transfer:
     prehensile: bool
     env: list[ForceContact] | None
     reason: str
+    bound: _Bound | None = None
     feasible: dict[FingerSet, bool] = field(default_factory=dict)
     solutions: dict[FingerSet, ForceSolution] = field(default_factory=dict)
 
@@ -473,6 +615,12 @@ def _transfer_feasible(ctx: _Context, tr: _Transfer, pd: _PoseData, fs: FingerSe
         tr.feasible[fs] = True
         return True
     if tr.prehensile and not ctx.force_closure(fs):
+        tr.feasible[fs] = False
+        return False
+    if tr.bound is None:
+        tr.bound = ctx.bound(pd, tr.env, None if tr.prehensile else tr.motion.direction)
+    if tr.bound.refutes(fs):
+        ctx.refuted += 1
         tr.feasible[fs] = False
         return False
     sol = _transfer_solve(ctx, tr, pd, fs)
@@ -624,6 +772,7 @@ class RobotContactCounts:
         candidates: RCSs considered, ``poses * (N + 1)^n``.
         programs_solved: force programs solved by Clarabel.
         inferred: feasibility answers taken from a feasible subset without a solve.
+        refuted: finger sets shown infeasible by a support-function bound without a solve.
         numerical_failures: programs Clarabel could not answer (counted infeasible).
         clarabel_time_s: Clarabel's own solve time summed over those programs.
         solver_time_s: wall time spent in the force solver (building data, solving, decoding).
@@ -636,6 +785,7 @@ class RobotContactCounts:
     candidates: int = 0
     programs_solved: int = 0
     inferred: int = 0
+    refuted: int = 0
     numerical_failures: int = 0
     clarabel_time_s: float = 0.0
     solver_time_s: float = 0.0
@@ -653,6 +803,7 @@ class RobotContactCounts:
             "candidates": self.candidates,
             "programs_solved": self.programs_solved,
             "inferred": self.inferred,
+            "refuted": self.refuted,
             "numerical_failures": self.numerical_failures,
             "clarabel_time_s": self.clarabel_time_s,
             "solver_time_s": self.solver_time_s,
@@ -795,6 +946,7 @@ def plan_robot_contacts(
             candidates=len(poses) * (n_c + 1) ** n,
             programs_solved=solver.programs_solved - solved0,
             inferred=ctx.inferred,
+            refuted=ctx.refuted,
             numerical_failures=ctx.numerical_failures,
             clarabel_time_s=solver.clarabel_time_s - clar0,
             solver_time_s=solver.total_time_s - total0,
@@ -1193,8 +1345,10 @@ __all__ = [
     "accessible_points",
     "blocked_edges",
     "fewest_steps_path",
+    "finger_support",
     "is_force_closure",
     "plan_robot_contacts",
+    "polar_directions",
     "robot_contact_points",
     "robot_contact_space",
 ]

@@ -159,6 +159,7 @@ class ResolvedStep:
         duration: planned duration of a transfer (s), 0 otherwise.
         push_sign: ``sign(dc . f)`` per finger for a non-prehensile transfer.
         dc_W: planned contact velocity per unit progress, per finger (transfers).
+        contact_travel: largest distance a finger contact travels over the transfer (m).
     """
 
     index: int
@@ -169,6 +170,7 @@ class ResolvedStep:
     duration: float = 0.0
     push_sign: tuple[float, ...] = ()
     dc_W: tuple[np.ndarray | None, ...] = ()
+    contact_travel: float = 0.0
 
 
 def _object_contact(
@@ -298,7 +300,15 @@ def resolve_plan(scenario: Scenario, plan: Plan, params: ControllerParams) -> li
                 dcs.append(dc)
             out.append(
                 ResolvedStep(
-                    i, "transfer", st.X_WO, fingers, motion, duration, tuple(signs), tuple(dcs)
+                    i,
+                    "transfer",
+                    st.X_WO,
+                    fingers,
+                    motion,
+                    duration,
+                    tuple(signs),
+                    tuple(dcs),
+                    contact_displacement_scale(motion, [c.p_O for c in fingers if c is not None]),
                 )
             )
         prev_fingers = fingers
@@ -685,12 +695,10 @@ class PlanController(LeafSystem):
         self, ex: ExecutorState, t: float, X_meas: Pose
     ) -> tuple[np.ndarray, np.ndarray, float, float]:
         st = self.steps[ex.step]
-        m = st.motion
-        assert m is not None
+        m = st.motion  # a transfer always has one (resolve_plan)
         s_ref = min(1.0, (t - ex.t_step) / st.duration)
         s_meas = motion_progress(m, X_meas, self.scenario.object.polygon.radius)
-        scale = contact_displacement_scale(m, [c.p_O for c in st.fingers if c is not None])
-        ds = self.params.lead / scale if scale > 0 else 1.0
+        ds = self.params.lead / st.contact_travel if st.contact_travel > 0 else 1.0
         rate = 1.0 / st.duration if s_ref < 1.0 else 0.0
         if m.type == "prehensile":
             s_cmd = float(np.clip(s_ref, s_meas - ds, s_meas + ds))
@@ -755,6 +763,7 @@ class PlanController(LeafSystem):
             if not ex.entered:
                 ex.entered = True
                 ex.t_step = t
+                ex.phase = 0
                 if st.kind == "transit":
                     self._enter_transit(ex, t, X_meas, 0)
             if st.kind == "transfer":

@@ -83,7 +83,7 @@ def main() -> None:
     head = (
         f"{'scenario':8} {'N':>3} {'poses':>5} {'nodes':>6} {'paper':>6} {'path':>4} "
         f"{'paper':>5} {'time s':>7} {'paper':>6} {'programs':>8} {'inferred':>8} "
-        f"{'us/prog':>7} {'clarabel':>8} {'ratio':>5}"
+        f"{'refuted':>7} {'us/prog':>7} {'clarabel':>8} {'ratio':>5}"
     )
     print(head)
     for name, build in (("tumble", tumble_path), ("shelf", shelf_path)):
@@ -104,8 +104,8 @@ def main() -> None:
             print(
                 f"{name:8} {n:>3} {len(poses):>5} {c.nodes:>6} {paper[0]:>6} {c.path_nodes:>4} "
                 f"{paper[1]:>5} {statistics.median(times):>7.3f} {paper[2]:>6} "
-                f"{c.programs_solved:>8} {c.inferred:>8} {us:>7.1f} {uc:>8.1f} {us / uc:>5.2f}"
-                + ("" if r else f"  {r.status.value}: {r.reason}")
+                f"{c.programs_solved:>8} {c.inferred:>8} {c.refuted:>7} {us:>7.1f} {uc:>8.1f} "
+                f"{us / uc:>5.2f}" + ("" if r else f"  {r.status.value}: {r.reason}")
             )
 
 

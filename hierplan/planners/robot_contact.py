@@ -28,7 +28,11 @@ Stabilisability
     The stabilisation QP (eqs. 1-2) with the fingers and the environment contacts of the state is
     feasible with finger forces ``<= max_force``. Feasibility is monotone: a finger with zero force
     keeps any equilibrium, so a finger set is stabilisable without a solve when one of its subsets
-    with one finger fewer is. Sets are solved once, unordered (fingers are identical).
+    with one finger fewer is. Conversely a set is infeasible without a solve when a linear
+    bound refutes it: for a direction ``lam`` with ``lam . w <= 0`` for every wrench the
+    environment can apply, equilibrium needs the fingers' support values (their largest
+    ``lam . w`` within cone and bound, in closed form) to sum to at least ``-lam . w_g``
+    (:class:`_Bound`). Sets are solved once, unordered (fingers are identical).
 
 Edges
     *Transit* ``(j, C) <-> (j, D)``: for every finger ``c_i = d_i`` or one of them is ``None``

@@ -30,7 +30,7 @@ from hierplan.contacts import ContactState, detect_contact_state, state_to_list,
 from hierplan.execution.controller import ControllerParams, PlanController
 from hierplan.execution.plan_reader import Plan
 from hierplan.execution.plant import PlanarPlant, PlantParams, add_planar_system
-from hierplan.geometry import inverse_transform_points, wrap_angle
+from hierplan.geometry import inverse_transform_points, point_segment_distance, wrap_angle
 from hierplan.scenario import Scenario
 
 DEFAULT_POSITION_TOLERANCE = 0.01
@@ -313,8 +313,6 @@ def finger_penetration(
 
 
 def _outside_distance(q: np.ndarray, V: np.ndarray) -> float:
-    from hierplan.geometry import point_segment_distance
-
     W = np.roll(V, -1, axis=0)
     return min(point_segment_distance(q, a, b) for a, b in zip(V, W, strict=True))
 

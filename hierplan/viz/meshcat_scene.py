@@ -123,7 +123,7 @@ class ScenarioScene:
         meshcat: Meshcat,
         scenario: Scenario,
         finger_radius: float = 0.005,
-        newtons_per_metre: float = 100.0,
+        newtons_per_metre: float = 50.0,
         prefix: str = "/hierplan",
         object_depth: float = 0.1,
     ) -> None:

@@ -215,6 +215,33 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return run_simulate(args)
 
 
+# ----------------------------------------------------------------------------------- ocg
+
+
+def _ocg_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", type=Path, metavar="SCENARIO", help="YAML file")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's)")
+    p.add_argument(
+        "--no-seeds",
+        action="store_true",
+        help="ignore the scenario's seeds and search for seeds automatically",
+    )
+    p.add_argument("--dpi", type=int, default=150, help="resolution (default: 150)")
+
+
+@command(
+    "ocg",
+    "build the object-contact graph and its path; write DIR/ocg.json and DIR/ocg_path.png; "
+    "exit 0 if a path exists, 1 if not, 2 on bad input",
+    _ocg_arguments,
+)
+def cmd_ocg(args: argparse.Namespace) -> int:
+    from hierplan.viz.ocg_figure import run_ocg
+
+    return run_ocg(args)
+
+
 # ---------------------------------------------------------------------------------- main
 
 

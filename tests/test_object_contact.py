@@ -1,0 +1,322 @@
+"""The object-contact planner (paper IV-A): the graph grown from seeds, its pieces, the path,
+and the outcomes that are not a path (no path, invalid start or goal, timeout)."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from hierplan.collision import CollisionWorld
+from hierplan.contacts import (
+    FREE,
+    PrincipalContact,
+    detect_contact_state,
+    state_contains,
+    state_to_str,
+)
+from hierplan.geometry import Feature
+from hierplan.planners.object_contact import (
+    OCGStatus,
+    Piece,
+    StateValidity,
+    automatic_seeds,
+    free_intervals,
+    pair_candidate_poses,
+    penetration_depths,
+    piece_contains,
+    plan_object_contacts,
+)
+from hierplan.programs.geometric_validity import ValidityChecker, realizes
+from hierplan.scenario import loads_scenario
+
+
+def pc(obstacle: str, a: str, b: str) -> PrincipalContact:
+    return PrincipalContact(obstacle, Feature.parse(a), Feature.parse(b))
+
+
+def S(*pcs: PrincipalContact) -> frozenset[PrincipalContact]:
+    return frozenset(pcs)
+
+
+CORNER = S(pc("table", "e0", "e2"), pc("block", "e1", "e3"))
+
+
+@pytest.fixture(scope="module")
+def runs(tumble, shelf):
+    """The four planner runs of the paper's scenarios, with and without the user's seeds."""
+    return {
+        (name, user): plan_object_contacts(sc, use_user_seeds=user)
+        for (name, sc), user in itertools.product(
+            (("tumble", tumble), ("shelf", shelf)), (True, False)
+        )
+    }
+
+
+@pytest.fixture(scope="module")
+def scenarios(tumble, shelf):
+    return {"tumble": tumble, "shelf": shelf}
+
+
+CASES = [(n, u) for n in ("tumble", "shelf") for u in (True, False)]
+
+
+def case_id(c):
+    return f"{c[0]}-{'user' if c[1] else 'auto'}-seeds"
+
+
+# ------------------------------------------------------------------- the paper's scenarios
+
+
+@pytest.mark.parametrize("case", CASES, ids=case_id)
+def test_a_path_joins_the_detected_start_and_goal_states(runs, scenarios, case):
+    r, sc = runs[case], scenarios[case[0]]
+    assert r.status is OCGStatus.FOUND and r and r.reason == ""
+    assert r.start_state == detect_contact_state(sc, sc.X_WO_start)
+    assert r.goal_state == detect_contact_state(sc, sc.X_WO_goal)
+    assert r.path[0] == r.start_state and r.path[-1] == r.goal_state
+    assert len(set(r.path)) == len(r.path)
+    assert [p.state for p in r.path_pieces] == r.path
+    assert r.seed_source == ("user" if case[1] else "automatic")
+    np.testing.assert_array_equal(r.witness[r.start_state], sc.X_WO_start)
+    np.testing.assert_array_equal(r.witness[r.goal_state], sc.X_WO_goal)
+
+
+@pytest.mark.parametrize("case", CASES, ids=case_id)
+def test_every_path_state_is_realised_by_its_witness(runs, scenarios, case):
+    r, sc = runs[case], scenarios[case[0]]
+    world = CollisionWorld.from_scenario(sc)
+    for state in r.path:
+        X = r.witness[state]
+        assert realizes(sc, world, state, X), state_to_str(state)
+        assert world.penetration_depth(X) <= 1e-5
+        assert detect_contact_state(sc, X) == state
+
+
+@pytest.mark.parametrize("case", CASES, ids=case_id)
+def test_consecutive_path_states_contain_one_another(runs, scenarios, case):
+    r, sc = runs[case], scenarios[case[0]]
+    poly, polys = sc.object.polygon, sc.obstacle_polygons
+    free = free_intervals(sc)
+    for a, b in itertools.pairwise(r.path):
+        assert state_contains(a, b, poly, polys) or state_contains(b, a, poly, polys)
+    for a, b in itertools.pairwise(r.path_pieces):
+        assert piece_contains(a, b, sc, free) or piece_contains(b, a, sc, free)
+
+
+@pytest.mark.parametrize("case", CASES, ids=case_id)
+def test_graph_nodes_edges_and_counts_are_consistent(runs, scenarios, case):
+    r, sc = runs[case], scenarios[case[0]]
+    poly, polys = sc.object.polygon, sc.obstacle_polygons
+    world = CollisionWorld.from_scenario(sc)
+    assert 0 < r.states_valid <= r.states_generated
+    # Every valid state found is in the graph (each one is contained by a grown seed).
+    assert r.graph.number_of_nodes() == r.states_valid
+    assert {p.state for p in r.piece_graph.nodes} == set(r.graph.nodes)
+    for a, b in r.graph.edges:
+        assert state_contains(a, b, poly, polys) or state_contains(b, a, poly, polys)
+    for p in r.piece_graph.nodes:
+        assert realizes(sc, world, p.state, r.piece_graph.nodes[p]["witness"]), str(p)
+    # A piece edge always projects on a state edge.
+    assert all(r.graph.has_edge(p.state, q.state) for p, q in r.piece_graph.edges)
+
+
+def test_prehensile_flag_keeps_the_free_state_out_of_tumble_only(runs):
+    for user in (True, False):
+        assert FREE not in runs[("tumble", user)].graph
+        assert FREE in runs[("shelf", user)].graph
+        assert FREE in runs[("shelf", user)].path  # the grasp between shelf and table
+
+
+def test_tumble_path_goes_over_the_block(runs):
+    for user in (True, False):
+        path = runs[("tumble", user)].path
+        assert FREE not in path
+        # States with the block only: the box is lifted over it.
+        assert any(s and all(z.obstacle == "block" for z in s) for s in path)
+        assert len(path) == 7
+
+
+def test_pieces_stop_the_shortcut_over_the_far_end_of_the_table(runs, tumble):
+    r = runs[("tumble", True)]
+    # On the paper's state graph, containment alone joins standing and lying through a corner
+    # that touches the table anywhere, e.g. (table, v1, e2): three states.
+    assert nx.shortest_path_length(r.graph, r.start_state, r.goal_state) == 2
+    # The piece graph keeps the block between them.
+    assert nx.shortest_path_length(r.piece_graph, r.start_piece, r.goal_piece) == 6
+    free = free_intervals(tumble)
+    stand = S(pc("table", "e0", "e2"))
+    corner_far_right = S(pc("table", "v1", "v2"))  # v2 = (0.8, 0), right of the block
+    left, right = Piece(stand, (1,)), Piece(stand, (0,))
+    assert not piece_contains(left, Piece(corner_far_right, (None,)), tumble, free)
+    assert piece_contains(right, Piece(corner_far_right, (None,)), tumble, free)
+
+
+def test_paths_come_shortest_first_and_each_is_a_chain(runs, tumble):
+    r = runs[("tumble", True)]
+    poly, polys = tumble.object.polygon, tumble.obstacle_polygons
+    first = list(itertools.islice(r.paths(), 25))
+    assert first[0] == r.path
+    assert len({tuple(p) for p in first}) == len(first) == 25
+    assert [len(p) for p in first] == sorted(len(p) for p in first)
+    for p in first:
+        assert p[0] == r.start_state and p[-1] == r.goal_state
+        for a, b in itertools.pairwise(p):
+            assert state_contains(a, b, poly, polys) or state_contains(b, a, poly, polys)
+
+
+def test_equal_seeds_give_equal_graphs(tumble):
+    a = plan_object_contacts(tumble, seed=11)
+    b = plan_object_contacts(tumble, seed=11)
+    assert a.to_json()["states"] == b.to_json()["states"]
+    assert a.to_json()["edges"] == b.to_json()["edges"]
+    assert a.path == b.path
+    c = plan_object_contacts(tumble, seed=12)
+    assert c and set(c.graph.nodes) == set(a.graph.nodes)
+    # Witnesses are random draws: another seed moves them.
+    assert any(not np.allclose(a.witness[s], c.witness[s]) for s in a.graph.nodes if len(s) == 1)
+
+
+def test_automatic_seeds_are_maximal_valid_states(tumble):
+    v = StateValidity(tumble, ValidityChecker(tumble), np.random.default_rng(0))
+    search = automatic_seeds(v)
+    poly, polys = tumble.object.polygon, tumble.obstacle_polygons
+    assert CORNER in search.seeds
+    assert S(pc("table", "v1", "e2"), pc("block", "e1", "v3")) not in search.seeds  # in CORNER
+    for a, b in itertools.permutations(search.seeds, 2):
+        assert not state_contains(a, b, poly, polys)
+    assert all(v.is_valid(s) for s in search.seeds)
+    for k in search.tested:
+        assert search.valid[k] <= search.tested[k] <= search.candidates[k]
+    # 2 obstacles x 8 object features x 8 obstacle features single PCs; no triples.
+    assert search.candidates[1] == 128 and search.tested.get(3, 0) == 0
+
+
+def test_an_invalid_user_seed_is_discarded_and_more_seeds_are_found(tumble):
+    bad = S(pc("table", "e0", "e2"), pc("block", "e0", "e2"))  # two heights at once
+    r = plan_object_contacts(dataclasses.replace(tumble, seeds=(bad,)))
+    assert r and bad not in r.graph
+    # The bad seed grows nothing that joins start and goal, so automatic seeds follow.
+    assert r.seed_source == "user+automatic"
+
+
+# -------------------------------------------------------------------------- pair witnesses
+
+
+def test_constructive_pair_witness_matches_known_poses(tumble):
+    v = StateValidity(tumble, ValidityChecker(tumble), np.random.default_rng(0))
+    (X,) = v.pieces(CORNER).values()
+    np.testing.assert_allclose(X, [0.125, 0.10, 0.0], atol=1e-12)
+    tilted = S(pc("table", "v0", "e2"), pc("block", "v1", "v3"))
+    (X,) = v.pieces(tilted).values()
+    assert X[2] == pytest.approx(math.asin(0.04 / 0.16), abs=1e-12)
+    assert not v.pieces(S(pc("table", "e0", "e2"), pc("block", "e0", "e2")))
+    assert v.programs_solved == 0  # no IPOPT for these
+
+
+def test_parallel_loci_are_solved_exactly(shelf):
+    # The box's bottom edge on the shelf's front corner and on the upper board's top-right corner:
+    # both loci move along the same rotating direction, so theta puts e0 along the line through
+    # the two corners.
+    state = S(pc("shelf", "e0", "v2"), pc("upper", "e0", "v2"))
+    X, exact = pair_candidate_poses(shelf, *sorted(state))
+    assert exact and len(X) > 0
+    q1 = shelf.obstacle("shelf").polygon.vertices[2]
+    q2 = shelf.obstacle("upper").polygon.vertices[2]
+    d = (q2 - q1) / np.hypot(*(q2 - q1))
+    for th in X[:, 2]:
+        assert abs(np.cos(th) * d[1] - np.sin(th) * d[0]) < 1e-12
+    v = StateValidity(shelf, ValidityChecker(shelf), np.random.default_rng(0))
+    assert v.is_valid(state) and v.programs_solved == 0
+
+
+def test_vectorised_penetration_matches_pymunk(tumble):
+    rng = np.random.default_rng(5)
+    world = CollisionWorld.from_scenario(tumble)
+    X = np.column_stack(
+        [rng.uniform(-0.2, 0.5, 400), rng.uniform(-0.15, 0.25, 400), rng.uniform(-4, 4, 400)]
+    )
+    ours = penetration_depths(tumble, X)
+    theirs = np.array([world.penetration_depth(x) for x in X])
+    assert np.sum(theirs > 1e-3) > 50 and np.sum(theirs == 0) > 50  # both kinds of pose occur
+    np.testing.assert_allclose(ours, theirs, atol=1e-9)
+
+
+def test_free_intervals_of_the_tumble_edges(tumble):
+    free = free_intervals(tumble)
+    tol = tumble.planner.contact_tolerance
+    # Table top e2 runs from (0.8, 0) to (-0.4, 0); the block covers x in [0.205, 0.305].
+    (a, b) = free.of("table", 2)
+    assert a == pytest.approx((0.0, 0.495 - tol)) and b == pytest.approx((0.595 + tol, 1.2))
+    assert free.of("block", 0) == ()  # the block's bottom lies on the table
+    ((lo, hi),) = free.of("block", 1)  # the right face, from its foot on the table up
+    assert (lo, hi) == pytest.approx((tol, 0.04))
+    ((lo, hi),) = free.of("table", 0)  # nothing touches the table's underside
+    assert (lo, hi) == pytest.approx((0.0, 1.2))
+
+
+# ------------------------------------------------------------------ outcomes without a path
+
+TWO_TABLES = """
+name: two-tables
+object:
+  vertices: [[-0.05, -0.05], [0.05, -0.05], [0.05, 0.05], [-0.05, 0.05]]
+  mass: 1.0
+obstacles:
+  - name: left
+    vertices: [[-0.6, -0.05], [-0.2, -0.05], [-0.2, 0.0], [-0.6, 0.0]]
+    friction: 0.5
+  - name: right
+    vertices: [[0.2, -0.05], [0.6, -0.05], [0.6, 0.0], [0.2, 0.0]]
+    friction: 0.5
+robot: {fingers: 2, friction: 0.8, max_force: 10.0}
+start: [-0.4, 0.05, 0.0]
+goal: [0.4, 0.05, 0.0]
+planner: {prehensile: PREHENSILE}
+"""
+
+
+def two_tables(prehensile: bool, **changes):
+    text = TWO_TABLES.replace("PREHENSILE", str(prehensile).lower())
+    for key, value in changes.items():
+        text = text.replace(f"{key}: [", f"{key}: {value} #[")
+    return loads_scenario(text, check_physics=False)
+
+
+def test_goal_on_a_separate_table_without_grasps_has_no_path():
+    r = plan_object_contacts(two_tables(False))
+    assert r.status is OCGStatus.NO_PATH and not r and r.path == []
+    assert "not connected" in r.reason and "prehensile is false" in r.reason
+    assert r.seed_source == "automatic" and r.seed_search is not None
+    assert list(r.paths()) == []
+    # Each table's states form their own component.
+    comps = list(nx.connected_components(r.graph))
+    assert len(comps) == 2
+    assert all(len({z.obstacle for s in c for z in s}) == 1 for c in comps)
+
+
+def test_the_same_tables_with_grasps_pass_through_the_free_state():
+    r = plan_object_contacts(two_tables(True))
+    assert r and r.path == [r.start_state, FREE, r.goal_state]
+
+
+def test_a_penetrating_start_is_an_invalid_start():
+    r = plan_object_contacts(two_tables(False, start="[-0.4, 0.03, 0.0]"))
+    assert r.status is OCGStatus.INVALID_START and not r
+    assert "penetrates" in r.reason and r.states_generated == 0
+
+
+def test_a_floating_goal_without_grasps_is_an_invalid_goal():
+    r = plan_object_contacts(two_tables(False, goal="[0.0, 0.3, 0.0]"))
+    assert r.status is OCGStatus.INVALID_GOAL and "touches nothing" in r.reason
+
+
+def test_a_time_limit_returns_a_timeout_result(tumble):
+    r = plan_object_contacts(tumble, time_limit_s=0.0)
+    assert r.status is OCGStatus.TIMEOUT and not r
+    assert "time limit" in r.reason and r.path == []
+    assert r.states_valid <= r.states_generated

@@ -104,7 +104,7 @@ ZIGZAG_GAP_FRACTION = 0.5
 ZIGZAG_MAX_STEPS = 60
 """Most rotation/slide pairs in one connection along a one-DOF family."""
 
-NEIGHBOURS = 10
+NEIGHBOURS = 6
 """Default number of nearest nodes of its layer each node tries to connect to."""
 
 COARSE_SPACING_M = 0.02

@@ -1,0 +1,315 @@
+"""Tests of the object-pose planner (paper IV-B): hand-made contact paths on the paper's scenarios,
+every returned motion re-checked independently of the planner's own checks."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from hierplan.collision import PENETRATION_TOLERANCE, CollisionWorld
+from hierplan.contacts import (
+    FREE,
+    ContactState,
+    PrincipalContact,
+    detect_contact_state,
+    environment_contact_points,
+)
+from hierplan.geometry import ConvexPolygon, Feature, rotate_pose_about, wrap_angle
+from hierplan.planners.object_pose import (
+    MotionChecker,
+    OPGStatus,
+    Primitive,
+    StateOracle,
+    family_pose,
+    pc_gaps,
+    plan_object_poses,
+)
+from hierplan.programs.geometric_validity import ValidityChecker, sample_pc_pose
+from hierplan.scenario import Obstacle, Scenario
+
+SPACING = 5e-4  # independent re-check: one state detection per 0.5 mm of vertex travel
+
+
+def pc(obstacle: str, a: str, b: str) -> PrincipalContact:
+    return PrincipalContact(obstacle, Feature.parse(a), Feature.parse(b))
+
+
+def S(*pcs: PrincipalContact) -> ContactState:
+    return frozenset(pcs)
+
+
+# The paper's Fig. 9: stand -> tilt on v1 -> lean on the block -> balance on its corner -> lie on
+# it -> tip over its far corner -> touch the table with v2 -> leave the block -> lie on the table.
+TUMBLE_PATH = [
+    S(pc("table", "e0", "e2")),
+    S(pc("table", "v1", "e2")),
+    S(pc("table", "v1", "e2"), pc("block", "e1", "v3")),
+    S(pc("block", "e1", "v3")),
+    S(pc("block", "e1", "e2")),
+    S(pc("block", "e1", "v2")),
+    S(pc("block", "e1", "v2"), pc("table", "v2", "e2")),
+    S(pc("table", "v2", "e2")),
+    S(pc("table", "e1", "e2")),
+]
+# The paper's Fig. 10: against the wall on the shelf -> slid away from the wall -> grasped and
+# free -> on the table.
+SHELF_PATH = [
+    S(pc("shelf", "e0", "e2"), pc("wall", "e3", "e1")),
+    S(pc("shelf", "e0", "e2")),
+    FREE,
+    S(pc("table", "e0", "e2")),
+]
+
+
+def _travel(m, verts: np.ndarray) -> float:  # noqa: ANN001
+    if m.type == "rotation":
+        V = ConvexPolygon(verts).at(m.X_start)
+        return abs(m.dtheta) * float(np.max(np.hypot(*(V - m.pivot_W).T)))
+    d = np.asarray(m.X_end) - np.asarray(m.X_start)
+    return float(np.hypot(d[0], d[1])) + float(np.max(np.hypot(*verts.T))) * abs(float(d[2]))
+
+
+def check_pose_path(scenario: Scenario, result, contact_path) -> None:  # noqa: ANN001
+    """Independent check of a returned pose path (collision core + contact detection only)."""
+    world = CollisionWorld.from_scenario(scenario)
+    verts = scenario.object.polygon.vertices
+    path, motions = result.path, result.motions
+    assert len(path) >= 2 and len(motions) == len(path) - 1
+    assert np.allclose(path[0].pose, scenario.X_WO_start, atol=1e-12)
+    end = path[-1].pose
+    assert np.allclose(end[:2], scenario.X_WO_goal[:2], atol=1e-6)
+    assert abs(float(wrap_angle(end[2] - scenario.X_WO_goal[2]))) < 1e-6
+    # The states follow the contact path exactly, in order.
+    seq = [path[0].state]
+    for n in path[1:]:
+        if n.state != seq[-1]:
+            seq.append(n.state)
+    assert seq == list(contact_path)
+    for node in path:
+        assert world.penetration_depth(node.pose) <= PENETRATION_TOLERANCE
+        assert detect_contact_state(scenario, node.pose) == node.state
+    for j, m in enumerate(motions):
+        a, b = path[j], path[j + 1]
+        assert np.allclose(m.X_start, a.pose, atol=1e-12)
+        assert np.allclose(m.X_end, b.pose, atol=1e-9)
+        assert m.extra["state_start"] == a.state and m.extra["state_end"] == b.state
+        if m.type == "translation":
+            assert m.X_start[2] == m.X_end[2]
+        elif m.type == "rotation":
+            cps = environment_contact_points(scenario, m.X_start, a.state)
+            assert min(float(np.hypot(*(cp.p_W - m.pivot_W))) for cp in cps) <= 1e-9
+            assert abs(m.dtheta) > 0
+        else:
+            assert m.type == "prehensile"
+            assert a.state == FREE and b.state == FREE
+        # Non-penetrating and in the claimed states at fine sampling.
+        n = max(1, math.ceil(_travel(m, verts) / SPACING))
+        states = []
+        for s in np.linspace(0.0, 1.0, n + 1):
+            X = m.pose_at(float(s))
+            assert world.penetration_depth(X) <= PENETRATION_TOLERANCE, (j, s)
+            states.append(detect_contact_state(scenario, X))
+        switch = [k for k in range(1, len(states)) if states[k] != states[k - 1]]
+        if a.state == b.state:
+            assert not switch and states[0] == a.state, j
+        else:
+            assert len(switch) == 1 and states[0] == a.state and states[-1] == b.state, j
+        # One mode per environment contact point at the start.
+        cps = environment_contact_points(scenario, m.X_start, a.state)
+        assert len(m.extra["contact_points"]) == len(cps) == len(m.extra["modes"])
+        for cp, mode in zip(m.extra["contact_points"], m.extra["modes"], strict=True):
+            assert mode in ("sticking", "sliding", "breaking", "making")
+            if mode != "making":
+                assert m.contact_mode(cp) == mode
+            else:
+                assert float(pc_gaps(scenario, cp.pc, m.X_start)[0]) > 0.0
+
+
+@pytest.fixture(scope="module")
+def results(tumble: Scenario, shelf: Scenario):  # noqa: ANN201
+    cache: dict[tuple[str, int], object] = {}
+    checkers = {"tumble": ValidityChecker(tumble), "shelf": ValidityChecker(shelf)}
+    scenarios = {"tumble": (tumble, TUMBLE_PATH), "shelf": (shelf, SHELF_PATH)}
+
+    def get(name: str, k: int, seed: int = 0):  # noqa: ANN202
+        key = (name, k, seed)
+        if key not in cache:
+            sc, path = scenarios[name]
+            cache[key] = plan_object_poses(
+                sc, path, seed=seed, poses_per_state=k, checker=checkers[name]
+            )
+        return cache[key]
+
+    return get
+
+
+@pytest.mark.parametrize("name", ["tumble", "shelf"])
+@pytest.mark.parametrize("k", [5, 10, 15])
+def test_pose_paths_check_independently(results, tumble, shelf, name: str, k: int) -> None:  # noqa: ANN001
+    res = results(name, k)
+    sc, path = (tumble, TUMBLE_PATH) if name == "tumble" else (shelf, SHELF_PATH)
+    assert res.status is OPGStatus.FOUND and res, res.reason
+    check_pose_path(sc, res, path)
+    # Counts from the graph itself.
+    G = res.graph
+    kinds = [G.nodes[n]["node"].kind for n in G.nodes]
+    c = res.counts
+    assert c.nodes == G.number_of_nodes() == len(kinds)
+    assert c.edges == G.number_of_edges()
+    assert c.sampled == kinds.count("sample") and c.transition == kinds.count("transition")
+    assert c.extension == kinds.count("extension")
+    assert c.nodes == c.sampled + c.transition + c.extension + 2  # + start and goal
+    assert sum(c.nodes_per_layer) == c.nodes and len(c.nodes_per_layer) == len(path)
+    assert c.sampled <= k * len(path)
+    assert c.path_nodes == len(res.path) and c.motions == len(res.motions) == c.path_nodes - 1
+    assert c.path_graph_nodes == len(res.graph_path)
+    # Edges stay in a layer or go one layer up; cross edges are single primitives.
+    for u, v, data in G.edges(data=True):
+        lu, lv = G.nodes[u]["node"].layer, G.nodes[v]["node"].layer
+        assert lv in (lu, lu + 1)
+        if lv == lu + 1:
+            assert len(data["connection"].primitives) == 1
+    json.dumps(res.to_dict(), allow_nan=False)
+
+
+def test_same_seed_same_path(tumble: Scenario) -> None:
+    path = TUMBLE_PATH[:4]
+    witness = ValidityChecker(tumble).check(path[-1], np.random.default_rng(0))
+    assert witness.valid
+    sc = replace(tumble, goal=tuple(float(v) for v in witness.pose))
+    a = plan_object_poses(sc, path, seed=3, poses_per_state=5)
+    b = plan_object_poses(sc, path, seed=3, poses_per_state=5)
+    c = plan_object_poses(sc, path, seed=4, poses_per_state=5)
+    assert a and b, a.reason
+    check_pose_path(sc, a, path)
+    assert len(a.path) == len(b.path)
+    assert all(np.array_equal(x.pose, y.pose) for x, y in zip(a.path, b.path, strict=True))
+    assert a.counts.nodes == b.counts.nodes and a.counts.edges == b.counts.edges
+    pa = np.array([a.graph.nodes[n]["node"].pose for n in a.graph.nodes])
+    pc_ = np.array([c.graph.nodes[n]["node"].pose for n in c.graph.nodes])
+    assert pa.shape != pc_.shape or not np.array_equal(pa, pc_)
+
+
+def test_next_path_and_resample(results, tumble: Scenario) -> None:  # noqa: ANN001
+    def cost(res) -> float:  # noqa: ANN001
+        gp = res.graph_path
+        return sum(res.graph.edges[u, v]["weight"] for u, v in zip(gp[:-1], gp[1:], strict=True))
+
+    first = results("tumble", 5)
+    second = first.next_path()
+    assert second.status is OPGStatus.FOUND and second.rank == 1
+    assert second.graph_path != first.graph_path
+    assert cost(second) >= cost(first) - 1e-12
+    check_pose_path(tumble, second, TUMBLE_PATH)
+    other = first.resample(7)
+    assert other.seed == 7 and other.status is OPGStatus.FOUND
+    check_pose_path(tumble, other, TUMBLE_PATH)
+
+
+def test_shelf_direct_to_free(shelf: Scenario) -> None:
+    """From the two-contact start straight to the free state: lift off both at once."""
+    path = [SHELF_PATH[0], FREE, SHELF_PATH[-1]]
+    res = plan_object_poses(shelf, path, seed=0, poses_per_state=3)
+    assert res, res.reason
+    check_pose_path(shelf, res, path)
+    assert res.motions[0].type == "translation"
+    assert res.motions[0].extra["modes"] == ["breaking"] * 4
+
+
+def test_walled_off_goal_has_no_path(tumble: Scenario) -> None:
+    """Start and goal both stand on the table, a wall taller than the box between them: the
+    one-state path (sliding on the table) cannot reach the goal."""
+    wall = Obstacle("block", ConvexPolygon([[0.2, 0.0], [0.3, 0.0], [0.3, 0.5], [0.2, 0.5]]), 0.5)
+    sc = replace(
+        tumble, obstacles=(tumble.obstacles[0], wall), goal=(0.5, 0.1, 0.0), source="walled"
+    )
+    res = plan_object_poses(sc, [S(pc("table", "e0", "e2"))], seed=0, poses_per_state=8)
+    assert res.status is OPGStatus.NO_PATH and not res
+    assert "goal" in res.reason and res.path == [] and res.motions == []
+    assert res.next_path().status is OPGStatus.NO_PATH
+    # Without the wall the same request succeeds with one slide.
+    open_sc = replace(sc, obstacles=(tumble.obstacles[0],))
+    ok = plan_object_poses(open_sc, [S(pc("table", "e0", "e2"))], seed=0, poses_per_state=8)
+    assert ok and [m.type for m in ok.motions] == ["translation"]
+    assert ok.motions[0].extra["modes"] == ["sliding", "sliding"]
+
+
+def test_timeout(tumble: Scenario) -> None:
+    res = plan_object_poses(tumble, TUMBLE_PATH, seed=0, poses_per_state=5, time_limit_s=1e-4)
+    assert res.status is OPGStatus.TIMEOUT and not res and "time limit" in res.reason
+
+
+def test_malformed_input(tumble: Scenario) -> None:
+    with pytest.raises(ValueError, match="empty"):
+        plan_object_poses(tumble, [])
+    with pytest.raises(ValueError, match="not neighbours"):
+        plan_object_poses(tumble, [TUMBLE_PATH[0], TUMBLE_PATH[2]])
+    with pytest.raises(ValueError, match="start pose"):
+        plan_object_poses(tumble, TUMBLE_PATH[1:])
+    with pytest.raises(ValueError, match="poses_per_state"):
+        plan_object_poses(tumble, TUMBLE_PATH, poses_per_state=0)
+    with pytest.raises(ValueError, match="no obstacle"):
+        plan_object_poses(tumble, [S(pc("shelf", "e0", "e2"))])
+
+
+def test_state_oracle_equals_detection(tumble: Scenario, shelf: Scenario) -> None:
+    """The batched detection agrees with detect_contact_state pose by pose, near contacts."""
+    for sc in (tumble, shelf):
+        rng = np.random.default_rng(11)
+        oracle = StateOracle(sc)
+        tol = sc.planner.contact_tolerance
+        poses = []
+        pcs = [
+            PrincipalContact(o.name, f, g)
+            for o in sc.obstacles
+            for f in sc.object.polygon.features()
+            for g in o.polygon.features()
+        ]
+        for z in rng.permutation(len(pcs))[:80]:
+            X = sample_pc_pose(sc, pcs[int(z)], rng)
+            if X is None:
+                continue
+            for scale in (0.0, 0.5 * tol, 1.5 * tol):
+                poses.append(X + rng.normal(0.0, scale + 1e-12, 3) * [1, 1, 1 / 0.2])
+        poses = np.array(poses)
+        got = oracle.states(poses)
+        want = [detect_contact_state(sc, X) for X in poses]
+        assert got == want
+        assert sum(1 for s in want if s) > len(want) // 3  # most poses touch something
+
+
+def test_motion_checker_known_answers(tumble: Scenario) -> None:
+    mc = MotionChecker(tumble, CollisionWorld.from_scenario(tumble))
+    flat, tilt = TUMBLE_PATH[0], TUMBLE_PATH[1]
+    X0 = tumble.X_WO_start
+    slide = Primitive("translation", X0, X0 + [0.05, 0.0, 0.0])
+    assert mc.check(slide, flat, flat)
+    into_block = Primitive("translation", X0, X0 + [0.2, 0.0, 0.0])
+    assert not mc.check(into_block, flat, flat)
+    v1 = np.array([0.08, 0.0])
+    tip = Primitive("rotation", X0, rotate_pose_about(X0, v1, -0.1), v1)
+    assert mc.check(tip, flat, tilt)  # breaking the edge contact about the corner
+    assert not mc.check(tip, flat, flat)
+    into_table = Primitive("rotation", X0, rotate_pose_about(X0, v1, 0.1), v1)
+    assert not mc.check(into_table, flat, tilt)
+    # Between two tilted poses, rotating about the corner then sliding keeps (v1, e2); the
+    # linear interpolation of (x, y, theta) lifts the corner off the table and does not.
+    A = rotate_pose_about(X0, v1, -0.2)
+    B = rotate_pose_about(A, v1, -0.3) + [0.05, 0.0, 0.0]
+    Q = rotate_pose_about(A, v1, -0.3)
+    assert mc.check(Primitive("rotation", A, Q, v1), tilt, tilt)
+    assert mc.check(Primitive("translation", Q, B), tilt, tilt)
+    assert not mc.check(Primitive("prehensile", A, B), tilt, tilt)
+
+
+def test_family_pose_keeps_both_contacts(tumble: Scenario) -> None:
+    lean = TUMBLE_PATH[2]
+    thetas = np.linspace(-1.3, -0.35, 9)
+    poses = np.array([family_pose(tumble, lean, float(t)) for t in thetas])
+    for z in lean:
+        assert np.max(np.abs(pc_gaps(tumble, z, poses))) < 1e-12
+    assert family_pose(tumble, TUMBLE_PATH[1], -0.5) is None  # one PC: no family

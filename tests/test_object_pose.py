@@ -7,6 +7,7 @@ import json
 import math
 from dataclasses import replace
 
+import networkx as nx
 import numpy as np
 import pytest
 
@@ -313,3 +314,23 @@ def test_family_pose_keeps_both_contacts(tumble: Scenario) -> None:
     for z in lean:
         assert np.max(np.abs(pc_gaps(tumble, z, poses))) < 1e-12
     assert family_pose(tumble, TUMBLE_PATH[1], -0.5) is None  # one PC: no family
+
+
+def test_transition_without_a_neighbouring_motion_is_blocked(tumble: Scenario) -> None:
+    """Pushed into the corner between table and block, the box cannot reach "its corner v1 on
+    the block's corner v3" by one motion: the table contact must break first (an intermediate
+    state). The containment relation calls the two states neighbours; the OPG finds no
+    transition and says where it stopped."""
+    corner = S(pc("block", "e1", "e3"), pc("table", "e0", "e2"))
+    perched = S(pc("block", "v1", "v3"))
+    witness = ValidityChecker(tumble).check(perched, np.random.default_rng(0))
+    assert witness.valid
+    sc = replace(tumble, goal=tuple(float(v) for v in witness.pose))
+    path = [TUMBLE_PATH[0], corner, perched]
+    res = plan_object_poses(sc, path, seed=0, poses_per_state=5)
+    assert res.status is OPGStatus.NO_PATH
+    assert res.blocked == (1, corner, perched)
+    assert "from state 1" in res.reason and res.to_dict()["blocked"]["index"] == 1
+    # The two states before it are connected: the corner pose is reached from the start.
+    reached = {res.graph.nodes[n]["node"].layer for n in nx.descendants(res.graph, 0)}
+    assert 1 in reached and 2 not in reached

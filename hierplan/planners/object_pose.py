@@ -66,6 +66,7 @@ from hierplan.contacts import (
     PrincipalContact,
     detect_pcs,
     environment_contact_points,
+    pc_contains,
     state_contains,
     state_key,
     state_to_list,
@@ -301,6 +302,9 @@ class ObjectPoseResult:
         contact_path: the contact-state path it follows.
         seed: the random seed used.
         rank: 0 for the shortest path, ``k`` for the ``k``-th further one.
+        blocked: when no pose of state ``i + 1`` of the contact path could be reached, the
+            transition ``(i, S_i, S_{i+1})`` where the search front stopped (a backtracking
+            planner may avoid contact paths with it); ``None`` otherwise.
         stage: always ``object_pose``.
     """
 
@@ -315,6 +319,7 @@ class ObjectPoseResult:
     contact_path: list[ContactState]
     seed: int
     rank: int = 0
+    blocked: tuple[int, ContactState, ContactState] | None = None
     stage: str = "object_pose"
     _source: _PathSource | None = field(default=None, repr=False)
     _rerun: Any = field(default=None, repr=False)
@@ -345,6 +350,13 @@ class ObjectPoseResult:
             "reason": self.reason,
             "seed": self.seed,
             "rank": self.rank,
+            "blocked": None
+            if self.blocked is None
+            else {
+                "index": self.blocked[0],
+                "from": state_to_list(self.blocked[1]),
+                "to": state_to_list(self.blocked[2]),
+            },
             "time_s": self.time_s,
             "counts": self.counts.to_dict(),
             "contact_path": [state_to_list(s) for s in self.contact_path],
@@ -908,6 +920,7 @@ class _Builder:
         self.layers: list[list[int]] = [[] for _ in path]
         self.nodes: list[_NodeData] = []
         self.counts = OPGCounts()
+        self.blocked: int | None = None
         V = np.vstack([o.polygon.vertices for o in scenario.obstacles])
         self.scene_size = float(np.hypot(*(V.max(axis=0) - V.min(axis=0))))
 
@@ -968,24 +981,34 @@ class _Builder:
 
     # -------------------------------------------------------------- build
     def build(self) -> None:
+        """Samples, transitions and in-layer connections, layer by layer; stops early (setting
+        :attr:`blocked`) when no pose of the next layer can be reached from the start."""
         sc = self.sc
         last = len(self.path) - 1
         self.start = self.add_node(sc.X_WO_start, 0, "start")[0]
         self.goal = self.add_node(sc.X_WO_goal, last, "goal")[0]
-        solved0 = self.vc.programs_solved
-        for i, S in enumerate(self.path):
-            self._tick()
-            rng = np.random.default_rng([self.seed, i])
-            for X in self.vc.sample_poses(S, self.k, rng):
-                _, new = self.add_node(X, i, "sample")
-                self.counts.sampled += int(new)
-        self.counts.validity_programs = self.vc.programs_solved - solved0
-        for i in range(last):
-            self._tick()
-            self._transitions(i)
-        for i in range(len(self.path)):
+        self._sample(0)
+        for i in range(last + 1):
+            if i < last:
+                self._sample(i + 1)
+                self._tick()
+                self._transitions(i)
             self._tick()
             self._connect_layer(i)
+            if i < last:
+                reach = nx.descendants(self.G, self.start)
+                if not any(self.nodes[n].layer == i + 1 for n in reach):
+                    self.blocked = i
+                    return
+
+    def _sample(self, i: int) -> None:
+        self._tick()
+        solved0 = self.vc.programs_solved
+        rng = np.random.default_rng([self.seed, i])
+        for X in self.vc.sample_poses(self.path[i], self.k, rng):
+            _, new = self.add_node(X, i, "sample")
+            self.counts.sampled += int(new)
+        self.counts.validity_programs += self.vc.programs_solved - solved0
 
     # -------------------------------------------------------------- transitions
     def _transitions(self, i: int) -> None:
@@ -1075,6 +1098,7 @@ class _Builder:
                     for sgn in (1.0, -1.0):
                         Y = np.array([X[0] + sgn * step * d[0], X[1] + sgn * step * d[1], X[2]])
                         prims.append(Primitive("translation", X, Y))
+            prims += self._slides_to_vertex(X, Sm, Sl)
         else:
             dirs = [self._away(pc, X) for pc in state_key(Sm)]
             if len(dirs) > 1:
@@ -1087,6 +1111,28 @@ class _Builder:
                     Y = np.array([X[0] + step * u[0], X[1] + step * u[1], X[2]])
                     prims.append(Primitive("translation", X, Y))
         return [[(p, Sm, Sl)] for p in prims]
+
+    def _slides_to_vertex(self, X: Pose, Sm: ContactState, Sl: ContactState) -> list[Primitive]:
+        """Slides that keep ``Sm`` until a contact of ``Sm`` shrinks to ``Sl``'s vertex-vertex
+        contact: an object vertex sliding to the end of an obstacle edge, an object edge
+        sliding over an obstacle vertex to its end, or two edges sliding apart until only their
+        end vertices touch."""
+        d = state_slide(self.sc, Sm, float(X[2]))
+        if d is None:
+            return []
+        poly = self.sc.object.polygon
+        V = poly.at(X)
+        out = []
+        for z in state_key(Sl):
+            if z in Sm or z.kind != "vertex-vertex":
+                continue
+            holder = [w for w in Sm if pc_contains(w, z, poly, self.sc.obstacle_polygons)]
+            if len(holder) != 1:
+                continue
+            r = _obs(self.sc, z).vertices[z.fixed.index] - V[z.object.index]
+            if float(np.hypot(*r)) > 1e-12 and abs(float(d[0] * r[1] - d[1] * r[0])) <= 1e-9:
+                out.append(Primitive("translation", X, np.array([X[0] + r[0], X[1] + r[1], X[2]])))
+        return out
 
     def _away(self, pc: PrincipalContact, X: Pose) -> np.ndarray:
         """The direction that moves the object straight off ``pc``."""
@@ -1432,6 +1478,7 @@ def _replace_path(
         contact_path=res.contact_path,
         seed=res.seed,
         rank=res.rank + 1,
+        blocked=res.blocked,
         _source=res._source,
         _rerun=res._rerun,
     )
@@ -1547,7 +1594,11 @@ def plan_object_poses(
     counts.nodes_per_layer = [len(ids) for ids in b.layers]
     source = _PathSource(b.G, b.start, b.goal)
     nodes = None
-    if status is OPGStatus.FOUND:
+    blocked = None
+    if status is OPGStatus.FOUND and b.blocked is not None:
+        status, reason = OPGStatus.NO_PATH, _no_path_reason(b)
+        blocked = (b.blocked, path[b.blocked], path[b.blocked + 1])
+    elif status is OPGStatus.FOUND:
         nodes = source.next()
         if nodes is None:
             status = OPGStatus.NO_PATH
@@ -1564,6 +1615,7 @@ def plan_object_poses(
         contact_path=path,
         seed=seed,
         rank=-1,
+        blocked=blocked,
         _source=source,
         _rerun=rerun,
     )
@@ -1572,15 +1624,16 @@ def plan_object_poses(
 
 
 def _no_path_reason(b: _Builder) -> str:
-    reach = nx.descendants(b.G, b.start) | {b.start}
-    far = max(b.G.nodes[n]["node"].layer for n in reach)
-    S = b.path[far]
-    if far == len(b.path) - 1:
+    if b.blocked is not None:
+        i = b.blocked
+        reach = nx.descendants(b.G, b.start) | {b.start}
+        n = sum(1 for v in reach if b.nodes[v].layer == i)
         return (
-            f"the goal pose is not connected to the {len(b.layers[far]) - 1} other poses "
-            f"reached in its state {state_to_str(S)}"
+            f"no transition from state {i} ({state_to_str(b.path[i])}) to state {i + 1} "
+            f"({state_to_str(b.path[i + 1])}) was found from the {n} poses reached in state {i}"
         )
+    S = b.path[-1]
     return (
-        f"no pose path: from the start the OPG reaches state {far} ({state_to_str(S)}) but no "
-        f"transition to state {far + 1} ({state_to_str(b.path[far + 1])}) was found from there"
+        f"the goal pose is not connected to the {len(b.layers[-1]) - 1} other poses of its "
+        f"state {state_to_str(S)} (layer {len(b.path) - 1})"
     )

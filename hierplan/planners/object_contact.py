@@ -31,9 +31,11 @@ passage that blocks a rotation, a free space in two parts) are not detected.
 Validity tests, by the number of PCs:
 
 * free state: a sampled pose touching nothing (:func:`sample_free_pose`);
-* one PC: rejection sampling of poses that satisfy the PC (the paper's method,
-  :func:`sample_pc_pose`), up to :data:`SINGLE_PC_ATTEMPTS` samples, until every free interval
-  of the PC's edge has a witness;
+* one PC: random poses that satisfy the PC (the paper's method), drawn in batches of
+  :data:`SINGLE_PC_BATCH` with the contact point inside the free intervals of its edge
+  (:func:`single_candidate_poses`), screened together for penetration and confirmed with
+  :func:`realizes`, until every piece has a witness or :data:`SINGLE_PC_BATCHES` batches are
+  spent; a PC on an obstacle feature covered by another obstacle is invalid without a test;
 * two PCs: *constructively* (:func:`pair_candidate_poses`). At a fixed orientation ``theta`` the
   positions of the object that satisfy one PC form a segment (vertex-edge, edge-vertex,
   edge-edge) or a point (vertex-vertex), so the poses satisfying both PCs are intersections of
@@ -85,14 +87,19 @@ from hierplan.programs.geometric_validity import (
     fixed_orientation,
     realizes,
     sample_free_pose,
-    sample_pc_pose,
 )
 from hierplan.scenario import Scenario
 
 STAGE = "object-contact"
 
-SINGLE_PC_ATTEMPTS = 200
-"""Pose samples per single-PC state; a sample that collides costs a few microseconds."""
+SINGLE_PC_BATCH = 500
+"""Poses drawn at once for a single-PC state (screened together by the separating-axis test)."""
+
+SINGLE_PC_BATCHES = 8
+"""Batches drawn at most per single-PC state, until each of its pieces has a witness."""
+
+SINGLE_PC_CHECKS = 20
+"""Collision-free candidates per piece and batch confirmed with :func:`realizes` at most."""
 
 THETA_GRID = 720
 """Orientations (0.5 degree apart) tried for a pair of PCs that leaves ``theta`` free."""
@@ -124,6 +131,17 @@ class FreeIntervals:
     by_edge: dict[tuple[str, int], tuple[tuple[float, float], ...]]
     lengths: dict[tuple[str, int], float]
     tol: float
+    covered_vertices: frozenset[tuple[str, int]] = frozenset()
+
+    def touchable(self, pc: PrincipalContact) -> bool:
+        """Whether ``pc``'s obstacle feature has a part no other obstacle covers.
+
+        A single-PC state on a feature without one cannot be valid: touching there touches the
+        covering obstacle too.
+        """
+        if pc.fixed.is_edge:
+            return bool(self.of(pc.obstacle, pc.fixed.index))
+        return (pc.obstacle, pc.fixed.index) not in self.covered_vertices
 
     def of(self, obstacle: str, edge: int) -> tuple[tuple[float, float], ...]:
         return self.by_edge[(obstacle, edge)]
@@ -175,7 +193,7 @@ def free_intervals(scenario: Scenario) -> FreeIntervals:
 
     A point of an edge is covered when it lies within the contact tolerance of another obstacle
     (the block standing on the table covers part of the table top). Intervals no longer than
-    twice the validity margin (where no contact fits) are dropped.
+    twice the validity margin (where no contact fits) are dropped. Vertices are covered alike.
     """
     tol = scenario.planner.contact_tolerance
     min_len = 4.0 * tol
@@ -207,7 +225,16 @@ def free_intervals(scenario: Scenario) -> FreeIntervals:
                 free = nxt
             by_edge[(o.name, j)] = tuple((lo, hi) for lo, hi in free if hi - lo > min_len)
             lengths[(o.name, j)] = L
-    return FreeIntervals(by_edge, lengths, tol)
+    covered = frozenset(
+        (o.name, j)
+        for o in scenario.obstacles
+        for j, q in enumerate(o.polygon.vertices)
+        if any(
+            other.name != o.name and _covered_interval(q, q, other.polygon, tol) is not None
+            for other in scenario.obstacles
+        )
+    )
+    return FreeIntervals(by_edge, lengths, tol, covered)
 
 
 # ------------------------------------------------------------------------------------ pieces
@@ -645,6 +672,18 @@ def _common_points(
     good = ok & (l1 >= -s) & (l1 <= 1 + s) & (l2 >= -s) & (l2 <= 1 + s)
     ks = [np.nonzero(good)[0]]
     pts = [A1[good] + l1[good, None] * d1[good]]
+    # A point locus (vertex-vertex) against the other locus, vectorised.
+    sq1, sq2 = np.sum(d1 * d1, axis=1), np.sum(d2 * d2, axis=1)
+    for P, A, d, sq, is_point in ((A1, A2, d2, sq2, sq1 < 1e-24), (A2, A1, d1, sq1, sq2 < 1e-24)):
+        sel = ~ok & is_point
+        if sel.any():
+            t = np.clip(
+                np.sum((P[sel] - A[sel]) * d[sel], axis=1) / np.maximum(sq[sel], 1e-300), 0, 1
+            )
+            near = np.hypot(*(A[sel] + t[:, None] * d[sel] - P[sel]).T) <= eps
+            ks.append(np.nonzero(sel)[0][near])
+            pts.append(P[sel][near])
+        ok = ok | sel
     for k in np.nonzero(~ok)[0]:
         P = _parallel_common_points(A1[k], B1[k], A2[k], B2[k], eps, n_overlap)
         if len(P):
@@ -716,28 +755,82 @@ def separation_distances(
     c, s = np.cos(X[:, 2])[:, None], np.sin(X[:, 2])[:, None]
     v = object_polygon.vertices
     nv = object_polygon.normals
-    V = np.stack(
-        [c * v[:, 0] - s * v[:, 1] + X[:, 0, None], s * v[:, 0] + c * v[:, 1] + X[:, 1, None]],
-        axis=-1,
-    )  # (K, n, 2)
-    N = np.stack([c * nv[:, 0] - s * nv[:, 1], s * nv[:, 0] + c * nv[:, 1]], axis=-1)
+    Vx = c * v[:, 0] - s * v[:, 1] + X[:, 0, None]  # (K, n) world vertices
+    Vy = s * v[:, 0] + c * v[:, 1] + X[:, 1, None]
+    Nx = c * nv[:, 0] - s * nv[:, 1]  # (K, n) world normals
+    Ny = s * nv[:, 0] + c * nv[:, 1]
     Q = obstacle.vertices
     No = obstacle.normals
     # Along obstacle normal j: min over object vertices of n_j . (v - q_j).
-    sep_o = np.min(np.einsum("knd,md->kmn", V, No), axis=2) - np.sum(No * Q, axis=1)[None]
+    proj = Vx[:, :, None] * No[:, 0] + Vy[:, :, None] * No[:, 1]  # (K, n, m)
+    sep_o = np.min(proj, axis=1) - np.sum(No * Q, axis=1)
     # Along object normal i: min over obstacle vertices of N_i . (q - v_i).
-    sep_v = np.min(np.einsum("kid,ld->kil", N, Q), axis=2) - np.sum(N * V, axis=2)
+    projq = Nx[:, :, None] * Q[:, 0] + Ny[:, :, None] * Q[:, 1]  # (K, n, m)
+    sep_v = np.min(projq, axis=2) - (Nx * Vx + Ny * Vy)
     return np.maximum(np.max(sep_o, axis=1), np.max(sep_v, axis=1))
+
+
+def separations(scenario: Scenario, X: np.ndarray, clear: float = 0.0) -> np.ndarray:
+    """``(K, obstacles)``: :func:`separation_distances` from each obstacle (scenario order).
+
+    Where the bounding circles of the object and an obstacle are more than ``clear`` apart, the
+    gap between the circles (a lower bound of the separation) stands in for it.
+    """
+    X = np.atleast_2d(X)
+    poly = scenario.object.polygon
+    out = np.empty((len(X), len(scenario.obstacles)))
+    for j, o in enumerate(scenario.obstacles):
+        c = o.polygon.centroid
+        r = float(np.max(np.hypot(*(o.polygon.vertices - c).T)))
+        gap = np.hypot(X[:, 0] - c[0], X[:, 1] - c[1]) - poly.radius - r
+        near = gap <= clear
+        out[:, j] = gap
+        if near.any():
+            out[near, j] = separation_distances(poly, X[near], o.polygon)
+    return out
 
 
 def penetration_depths(scenario: Scenario, X: np.ndarray) -> np.ndarray:
     """Deepest penetration (m, >= 0) of the object into any obstacle at each pose ``X[k]``."""
-    X = np.atleast_2d(X)
-    depth = np.zeros(len(X))
-    poly = scenario.object.polygon
-    for o in scenario.obstacles:
-        depth = np.maximum(depth, -separation_distances(poly, X, o.polygon))
-    return depth
+    return np.maximum(0.0, -np.min(separations(scenario, X), axis=1))
+
+
+def single_candidate_poses(
+    scenario: Scenario, free: FreeIntervals, pc: PrincipalContact, rng: np.random.Generator, k: int
+) -> np.ndarray:
+    """``k`` random poses ``(k, 3)`` that satisfy the single PC ``pc`` exactly.
+
+    ``theta`` is uniform over a turn (fixed for edge-edge); the contact point is uniform over
+    the free intervals of the obstacle edge (vertex-edge), over the overlap (edge-edge) or over
+    the object edge (edge-vertex), a margin of twice the contact tolerance from every end; a
+    vertex-vertex PC leaves only ``theta``. Positions come from :func:`pc_locus`.
+    """
+    m = 2.0 * scenario.planner.contact_tolerance
+    if pc.kind == "edge-edge":
+        th = np.full(k, edge_edge_orientation(scenario, pc))
+    else:
+        th = rng.uniform(-math.pi, math.pi, k)
+    A, B = pc_locus(scenario, pc, th)
+    if pc.kind == "vertex-vertex":
+        lam = np.zeros(k)
+    elif pc.kind == "vertex-edge":
+        spans = [
+            (lo + m, hi - m) for lo, hi in free.of(pc.obstacle, pc.fixed.index) if hi - lo > 2 * m
+        ]
+        if not spans:
+            return np.zeros((0, 3))
+        widths = np.array([hi - lo for lo, hi in spans])
+        which = rng.choice(len(spans), size=k, p=widths / widths.sum())
+        lo = np.array([spans[w][0] for w in which])
+        t = lo + rng.uniform(0.0, 1.0, k) * widths[which]
+        lam = t / float(scenario.obstacle(pc.obstacle).polygon.edge_lengths[pc.fixed.index])
+    else:
+        L = float(np.hypot(*(B[0] - A[0])))
+        if L <= 2 * m:
+            return np.zeros((0, 3))
+        lam = rng.uniform(m / L, 1.0 - m / L, k)
+    P = A + lam[:, None] * (B - A)
+    return np.column_stack([P, wrap_angle(th)])
 
 
 # ----------------------------------------------------------------------- validity and memo
@@ -833,47 +926,69 @@ class StateValidity:
             return self._test_pair(state)
         return self._test_many(state)
 
+    def _confirm(
+        self, state: ContactState, X: np.ndarray, found: dict[Piece, Pose], cap: int
+    ) -> np.ndarray:
+        """Adds to ``found`` a confirmed witness for each new piece among the poses ``X``.
+
+        Penetrating poses are dropped (separating-axis test); the others are tried with
+        :func:`realizes`, those clear of every obstacle without a PC first, at most ``cap`` per
+        piece. Returns the separations ``(K, obstacles)``.
+        """
+        sc = self.scenario
+        sep = separations(sc, X, clear=2.0 * sc.planner.contact_tolerance)
+        ok = np.min(sep, axis=1) >= -1e-9
+        idx = np.nonzero(ok)[0]
+        if len(idx) == 0:
+            return sep
+        touched = [o.name in {z.obstacle for z in state} for o in sc.obstacles]
+        others = sep[np.ix_(idx, [not t for t in touched])]
+        clear = (
+            np.all(others > sc.planner.contact_tolerance, axis=1)
+            if others.size
+            else np.ones(len(idx), bool)
+        )
+        order = np.concatenate(
+            [self.rng.permutation(idx[clear]), self.rng.permutation(idx[~clear])]
+        )
+        buckets: dict[Piece, list[int]] = {}
+        for k, piece in zip(order, pieces_at(sc, self.free, state, X[order]), strict=True):
+            if piece is not None and piece not in found:
+                buckets.setdefault(piece, []).append(int(k))
+        for piece in sorted(buckets, key=Piece.sort_key):
+            for k in buckets[piece][:cap]:
+                if realizes(sc, self.world, state, X[k]):
+                    found[piece] = X[k]
+                    break
+        return sep
+
     def _test_single(self, state: ContactState) -> dict[Piece, Pose]:
         (pc,) = state
-        sc = self.scenario
+        if not self.free.touchable(pc):
+            return {}
         wanted = len(self.free.of(pc.obstacle, pc.fixed.index)) if _split(self.free, pc) else 1
         found: dict[Piece, Pose] = {}
-        for _ in range(SINGLE_PC_ATTEMPTS):
-            X = sample_pc_pose(sc, pc, self.rng)
-            if X is None:
+        for _ in range(SINGLE_PC_BATCHES):
+            X = single_candidate_poses(self.scenario, self.free, pc, self.rng, SINGLE_PC_BATCH)
+            if len(X) == 0:
                 break
-            if not realizes(sc, self.world, state, X):
-                continue
-            (piece,) = pieces_at(sc, self.free, state, X)
-            if piece is not None and piece not in found:
-                found[piece] = X
-                if len(found) == wanted:
-                    break
+            self._confirm(state, X, found, SINGLE_PC_CHECKS)
+            if len(found) == wanted:
+                break
         return found
 
     def _test_pair(self, state: ContactState) -> dict[Piece, Pose]:
-        sc = self.scenario
         z1, z2 = state_key(state)
-        X, exact = pair_candidate_poses(sc, z1, z2)
+        X, exact = pair_candidate_poses(self.scenario, z1, z2)
         if len(X) == 0:
             return {}
-        depth = penetration_depths(sc, X)
-        free = np.nonzero(depth <= 1e-9)[0]
         found: dict[Piece, Pose] = {}
-        if len(free):
-            buckets: dict[Piece, list[int]] = {}
-            for k, piece in zip(free, pieces_at(sc, self.free, state, X[free]), strict=True):
-                if piece is not None:
-                    buckets.setdefault(piece, []).append(int(k))
-            for piece in sorted(buckets, key=Piece.sort_key):
-                for k in self.rng.permutation(buckets[piece])[:PAIR_CHECKS]:
-                    if realizes(sc, self.world, state, X[k]):
-                        found[piece] = X[k]
-                        break
+        sep = self._confirm(state, X, found, PAIR_CHECKS)
         if found or exact:
             return found
+        depth = np.maximum(0.0, -np.min(sep, axis=1))
         best = int(np.argmin(depth))
-        if len(free) == 0 and depth[best] < NEAR_MISS_DEPTH:
+        if depth[best] > 1e-9 and depth[best] < NEAR_MISS_DEPTH:
             return self._from_ipopt(state, [X[best]])
         return {}
 

@@ -6,7 +6,7 @@ to read the scenario, and :mod:`hierplan.plan`, which is plain data). What it ch
 (``docs/usage.md`` lists the same rules):
 
 * **Sequence.** Step 0 is the ``start`` step at the scenario's start pose with no fingers; the
-  last step is at the goal pose with no fingers; every finger list has ``robot.fingers`` entries.
+  last step is at the goal pose (angles equal modulo a full turn) with no fingers; every finger list has ``robot.fingers`` entries.
 * **Transits** keep the pose and contact state, and change fingers only as paper IV-C allows:
   for every finger ``i``, ``c_i = d_i`` or one of them is ``none``.
 * **Transfers** keep every finger's object-frame contact (edge and ``s``) of the previous step;
@@ -426,11 +426,11 @@ class _Validator:
         first, last = steps[0], steps[-1]
         if first.kind != "start":
             self.bad(0, "start", f"the first step must be a start step, not {first.kind}")
-        if not np.allclose(first.X_WO, s.start, atol=self.tol.pose, rtol=0):
+        if not _same_pose(first.X_WO, s.start, self.tol.pose):
             self.bad(0, "start", f"pose {list(first.X_WO)} is not the start pose {list(s.start)}")
         if any(f is not None for f in first.fingers):
             self.bad(0, "start", "the start step must have no fingers")
-        if not np.allclose(last.X_WO, s.goal, atol=self.tol.pose, rtol=0):
+        if not _same_pose(last.X_WO, s.goal, self.tol.pose):
             self.bad(
                 len(steps) - 1,
                 "goal",
@@ -937,6 +937,16 @@ class _Validator:
                     f"{label}: force {np.round(F, 6).tolist()} N is {excess:.3g} N outside the "
                     f"friction cone (mu = {mu:g})",
                 )
+
+
+def _same_pose(A: Sequence[float], B: Sequence[float], tol: float) -> bool:
+    """Equal positions and equal angles modulo a full turn, within ``tol``.
+
+    >>> _same_pose([0, 0, 3 * math.pi / 2], [0, 0, -math.pi / 2], 1e-9)
+    True
+    """
+    turn = (float(A[2]) - float(B[2]) + math.pi) % (2 * math.pi) - math.pi
+    return abs(A[0] - B[0]) <= tol and abs(A[1] - B[1]) <= tol and abs(turn) <= tol
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> float:

@@ -442,3 +442,11 @@ def test_cli_exit_codes(tmp_path, capsys):
     assert main(["check", str(scenario_file), str(broken)]) == 2
     assert "missing required field(s)" in capsys.readouterr().err
     assert main(["check", str(tmp_path / "nope.yaml"), str(good)]) == 2
+
+
+def test_goal_angle_is_compared_modulo_a_full_turn():
+    _, d = tumble_plan()
+    scenario = box_scenario([0.18, 0.08, 3 * math.pi / 2])  # the same pose as -pi / 2
+    assert _check(scenario, d)
+    scenario = box_scenario([0.18, 0.08, math.pi / 2])
+    assert "goal" in _checks(_check(scenario, d))

@@ -20,12 +20,17 @@ different solutions in the previous searches"), bounded by :class:`Backtracking`
   (:func:`derived_seed`), up to ``max_resamples`` times; then move to the next contact path;
 * the object-pose stage fails: move to the next contact-state path. Contact paths are tried in
   order of length: first the OCG's own path, then every simple path of the OCG by increasing
-  number of states (ties in a fixed order of the states' text). When the OPG got no further
-  than state ``f`` of the path (its reachable layers end there), the prefix ``S_0 .. S_f+1`` is
-  recorded as failed and no later contact path beginning with it is tried
-  (``prune_failed_prefixes``): those paths share the layers that could not be joined. This is a
-  heuristic (a later state can in principle add poses to earlier layers), needed because the
-  number of simple paths grows exponentially with their length.
+  number of states (ties in a fixed order of the states' text).
+
+Failed prefixes (``prune_failed_prefixes``): the number of simple contact paths grows
+exponentially with their length, so failures are remembered. When the first OPG of a contact
+path gets no further than state ``f`` (its reachable layers end there), the prefix
+``S_0 .. S_f+1`` is recorded as failed, or, when the OPG has no edge at all between the poses
+of ``S_f`` and ``S_f+1``, the pair of states itself. When every robot-contact attempt on a contact
+path fails, the prefix up to the deepest layer the robot contacts could not reach is recorded.
+No later contact path containing a failed prefix (or pair) is tried. This is a heuristic: the
+paths skipped share the layers that could not be passed, but a later state can in principle
+change the poses of earlier layers.
 
 Every stage gets what is left of ``time_limit_s``; a stage that times out ends the run with
 status ``timeout``. Seeds: the object-contact stage and the first OPG of every contact path use
@@ -403,17 +408,21 @@ def contact_paths(
     first: Sequence[ContactState] | None = None,
     banned: set[tuple[ContactState, ...]] | None = None,
     expired: Callable[[], bool] = lambda: False,
+    banned_edges: set[frozenset[ContactState]] | None = None,
 ) -> Iterator[list[ContactState]]:
     """Simple paths from ``start`` to ``goal`` in order of length, skipping banned prefixes.
 
     ``first`` (the OCG's own path) comes first; then, for each length, every simple path of
     that many states, extending partial paths by neighbours in the order of their text form
-    and only towards states close enough to the goal. ``banned`` is read as the iteration goes:
-    a path is never extended beyond a prefix in it. Stops when ``expired()`` is true.
+    and only towards states close enough to the goal. ``banned`` (prefixes) and
+    ``banned_edges`` (unordered pairs of states) are read as the iteration goes: a path is
+    never extended beyond a banned prefix or along a banned edge. Stops when ``expired()`` is
+    true.
     """
     import networkx as nx
 
     banned = set() if banned is None else banned
+    banned_edges = set() if banned_edges is None else banned_edges
     if start not in graph or goal not in graph or not nx.has_path(graph, start, goal):
         return
     dist = nx.single_source_shortest_path_length(graph, goal)
@@ -422,7 +431,9 @@ def contact_paths(
     first_t = tuple(first) if first else None
 
     def is_banned(path: tuple[ContactState, ...]) -> bool:
-        return any(path[:k] in banned for k in range(2, len(path) + 1))
+        return any(path[:k] in banned for k in range(2, len(path) + 1)) or any(
+            frozenset(e) in banned_edges for e in zip(path[:-1], path[1:], strict=True)
+        )
 
     if first_t is not None and not is_banned(first_t):
         yield list(first_t)
@@ -441,10 +452,41 @@ def contact_paths(
             for v in reversed(neighbours[u]):
                 if v in path or dist.get(v, length + 1) > room:
                     continue
+                if frozenset((u, v)) in banned_edges:
+                    continue
                 nxt = (*path, v)
                 if nxt in banned:
                     continue
                 stack.append(nxt)
+
+
+def layer_links(op: ObjectPoseResult, layer: int) -> int:
+    """How many OPG edges join a pose of ``layer`` and one of ``layer + 1`` (either way)."""
+    G = op.graph
+    return sum(
+        1
+        for u, v in G.edges
+        if {G.nodes[u]["node"].layer, G.nodes[v]["node"].layer} == {layer, layer + 1}
+    )
+
+
+def robot_failure_layer(op: ObjectPoseResult, rc: RobotContactResult) -> int:
+    """The contact-path layer of the first pose the robot contacts could not reach.
+
+    From the RCG's start node the reachable nodes end at some pose ``j`` of the pose path; the
+    result is the layer of pose ``j + 1`` (the last layer when the goal pose was reached but not
+    with the fingers released), ``-1`` when the graph has no start node.
+    """
+    import networkx as nx
+
+    G = rc.graph
+    n = len(op.path)
+    starts = [v for v in G.nodes if v[0] == 0 and all(c is None for c in v[1])]
+    if not starts:
+        return -1
+    reach = nx.descendants(G, starts[0]) | {starts[0]}
+    far = max(j for j, _ in reach)
+    return op.path[min(far + 1, n - 1)].layer
 
 
 def reached_layer(op: ObjectPoseResult) -> int:
@@ -590,6 +632,7 @@ def plan_hierarchical(
 
     # ------------------------------------------------ object poses and robot contacts
     banned: set[tuple[ContactState, ...]] = set()
+    banned_edges: set[frozenset[ContactState]] = set()
     last_failure = Failure("object_pose", "no contact-state path was tried")
     last_path: list[ContactState] = list(oc.path)
     last_op: ObjectPoseResult | None = None
@@ -601,6 +644,7 @@ def plan_hierarchical(
         oc.path,
         banned if bt.prune_failed_prefixes else None,
         run.clock.expired,
+        banned_edges,
     )
     n_paths = 0
     for ci, cpath in enumerate(paths):
@@ -611,6 +655,7 @@ def plan_hierarchical(
         if ci > 0:
             t = run.tally["object_contact"]
             t.path_nodes = len(cpath)
+        rc_fail_layer = -1  # deepest contact-path layer a robot-contact failure reached
         for r in range(bt.max_resamples + 1):
             if run.clock.expired():
                 return _timeout(run, "object_pose", last_path, oc, last_op, last_rc)
@@ -650,8 +695,11 @@ def plan_hierarchical(
                     "object_pose", f"contact path {ci + 1} ({_path_text(cpath)}): {op.reason}"
                 )
                 far = reached_layer(op)
-                if bt.prune_failed_prefixes and 0 <= far < len(cpath) - 1:
-                    banned.add(tuple(cpath[: far + 2]))
+                if bt.prune_failed_prefixes and r == 0 and 0 <= far < len(cpath) - 1:
+                    if layer_links(op, far) == 0:
+                        banned_edges.add(frozenset(cpath[far : far + 2]))
+                    else:
+                        banned.add(tuple(cpath[: far + 2]))
                 run.backtracks += 1
                 break  # the pose stage failed: next contact path
             # ------------------------------------------ robot contacts on pose paths
@@ -707,7 +755,10 @@ def plan_hierarchical(
                     f"pose path {k + 1} of contact path {ci + 1} ({_path_text(cpath)}): "
                     f"{rc.reason}",
                 )
+                rc_fail_layer = max(rc_fail_layer, robot_failure_layer(op, rc))
                 run.backtracks += 1
+        if bt.prune_failed_prefixes and 0 <= rc_fail_layer < len(cpath) - 1:
+            banned.add(tuple(cpath[: rc_fail_layer + 1]))
     if run.clock.expired():
         return _timeout(run, last_failure.stage, last_path, oc, last_op, last_rc)
     tried = (
@@ -718,6 +769,7 @@ def plan_hierarchical(
             else ""
         )
         + (f", {len(banned)} failed prefix(es) pruned" if banned else "")
+        + (f", {len(banned_edges)} unjoinable state pair(s) pruned" if banned_edges else "")
     )
     return run.result(
         PlanStatus.NO_PLAN,

@@ -242,6 +242,27 @@ def cmd_ocg(args: argparse.Namespace) -> int:
     return run_ocg(args)
 
 
+# ----------------------------------------------------------------------------------- opg
+
+
+def _opg_arguments(p: argparse.ArgumentParser) -> None:
+    from hierplan.viz.opg_figure import add_opg_arguments
+
+    add_opg_arguments(p)
+
+
+@command(
+    "opg",
+    "plan object contacts, then object poses along them; write DIR/opg.json and "
+    "DIR/opg_path.png; exit 0 if a pose path exists, 1 if not, 2 on bad input",
+    _opg_arguments,
+)
+def cmd_opg(args: argparse.Namespace) -> int:
+    from hierplan.viz.opg_figure import run_opg
+
+    return run_opg(args)
+
+
 # ---------------------------------------------------------------------------------- main
 
 

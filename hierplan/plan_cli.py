@@ -53,3 +53,204 @@ def run_check(args: argparse.Namespace) -> int:
             print(v)
     print(f"{args.plan}: {report.summary()}")
     return EXIT_OK if report else EXIT_FAILURE
+
+
+# ------------------------------------------------------------------------------------ plan
+
+
+def _int_at_least(low: int):  # noqa: ANN202 - an argparse type
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
+        return value
+
+    return parse
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text}")
+    return value
+
+
+def add_plan_arguments(p: argparse.ArgumentParser) -> None:
+    from pathlib import Path
+
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario YAML file")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "--poses-per-state",
+        type=_int_at_least(1),
+        metavar="N",
+        help="object poses sampled per contact state (default: the scenario's)",
+    )
+    p.add_argument(
+        "--surface-discretization",
+        type=_int_at_least(3),
+        metavar="N",
+        help="robot contact points on the object boundary (default: the scenario's)",
+    )
+    p.add_argument("--seed", type=_int_at_least(0), metavar="N", help="random seed")
+    p.add_argument(
+        "--time-limit", type=_positive_float, metavar="S", help="wall-clock budget in seconds"
+    )
+    p.add_argument(
+        "--planner",
+        choices=("hierarchical", "combined"),
+        default="hierarchical",
+        help="hierarchical (default) or the combined baseline of paper V",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress, only the summary")
+
+
+class TerminalProgress:
+    """Shows stage progress on a stream: a line per finished stage run and, on a terminal, a
+    live bar of the time budget used while a stage runs."""
+
+    def __init__(self, stream=None, live: bool | None = None) -> None:  # noqa: ANN001
+        import threading
+
+        self.stream = stream or sys.stderr
+        self.live = self.stream.isatty() if live is None else live
+        self._lock = threading.Lock()
+        self._stop: threading.Event | None = None
+        self._thread: threading.Thread | None = None
+        self._label = ""
+        self._t0 = 0.0
+        self._base = 0.0
+        self._limit = 1.0
+
+    def __call__(self, event) -> None:  # noqa: ANN001 - a ProgressEvent
+        import time
+
+        if event.phase == "start":
+            self._stop_ticker()
+            self._label = f"{event.stage} #{event.attempt}: {event.message}"
+            self._t0 = time.perf_counter()
+            self._base = event.elapsed_s
+            self._limit = event.time_limit_s
+            if self.live:
+                self._start_ticker()
+            return
+        self._stop_ticker()
+        mark = "ok  " if event.ok else "fail"
+        line = f"{event.elapsed_s:8.2f} s  {event.stage:<14} #{event.attempt:<3} {mark} "
+        self._write(line + event.message + "\n")
+
+    def close(self) -> None:
+        self._stop_ticker()
+
+    def _write(self, text: str) -> None:
+        with self._lock:
+            if self.live:
+                self.stream.write("\r\x1b[K")
+            self.stream.write(text)
+            self.stream.flush()
+
+    def _bar(self) -> str:
+        import shutil
+        import time
+
+        elapsed = self._base + time.perf_counter() - self._t0
+        frac = min(1.0, elapsed / self._limit) if self._limit > 0 else 1.0
+        width = 20
+        filled = int(round(frac * width))
+        head = f"[{'#' * filled}{'.' * (width - filled)}] {elapsed:7.1f} s of {self._limit:g} s  "
+        cols = shutil.get_terminal_size((100, 20)).columns
+        return (head + self._label)[: max(10, cols - 1)]
+
+    def _start_ticker(self) -> None:
+        import threading
+
+        self._stop = threading.Event()
+
+        def tick(stop: threading.Event) -> None:
+            while not stop.wait(0.2):
+                with self._lock:
+                    self.stream.write("\r\x1b[K" + self._bar())
+                    self.stream.flush()
+
+        self._thread = threading.Thread(target=tick, args=(self._stop,), daemon=True)
+        self._thread.start()
+
+    def _stop_ticker(self) -> None:
+        if self._stop is not None:
+            self._stop.set()
+            if self._thread is not None:
+                self._thread.join()
+            self._stop = self._thread = None
+            with self._lock:
+                self.stream.write("\r\x1b[K")
+                self.stream.flush()
+
+
+def summary_table(result) -> str:  # noqa: ANN001 - a PlanResult
+    """The per-stage table printed by ``hierplan plan``."""
+    s = result.stats
+    p = result.params
+    lines = [
+        f"{result.scenario.name}: {result.status.value} ({p.planner}, {p.poses_per_state} poses "
+        f"per state, surface discretization {p.surface_discretization}, seed {p.random_seed})",
+        f"{'stage':<15}{'nodes':>9}{'path nodes':>12}{'programs':>10}{'attempts':>10}"
+        f"{'time (s)':>10}",
+    ]
+    for name in ("object_contact", "object_pose", "robot_contact"):
+        st = s.stage(name)
+        programs = "" if st.programs_solved is None else str(st.programs_solved)
+        attempts = st.extra.get("attempts", "")
+        lines.append(
+            f"{name:<15}{st.nodes:>9}{st.path_nodes:>12}{programs:>10}{attempts!s:>10}"
+            f"{st.time_s:>10.2f}"
+        )
+    combined = s.extra.get("combined")
+    if combined:
+        lines.append(
+            f"{'combined':<15}{combined['nodes']:>9}{combined['path_nodes']:>12}"
+            f"{combined.get('programs_solved', '')!s:>10}{'':>10}{combined['time_s']:>10.2f}"
+        )
+    lines.append(f"{'total':<15}{'':>9}{'':>12}{'':>10}{'':>10}{s.total_time_s:>10.2f}")
+    lines.append(f"backtracks: {s.backtracks}")
+    if result:
+        steps = result.robot_contact.steps
+        kinds = {k: sum(st.kind == k for st in steps) for k in ("transit", "transfer")}
+        lines.append(
+            f"plan: {len(steps)} steps ({kinds['transit']} transits, {kinds['transfer']} transfers)"
+        )
+    else:
+        lines.append(f"no plan: {result.failure.stage}: {result.failure.reason}")
+    return "\n".join(lines)
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    """``hierplan plan SCENARIO --out DIR``: plans and writes ``DIR/plan.json``."""
+    from hierplan.plan import write_plan
+    from hierplan.planners.hierarchical import plan
+    from hierplan.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    progress = None if args.quiet else TerminalProgress(sys.stderr)
+    try:
+        result = plan(
+            scenario,
+            planner=args.planner,
+            seed=args.seed,
+            poses_per_state=args.poses_per_state,
+            surface_discretization=args.surface_discretization,
+            time_limit_s=args.time_limit,
+            progress=progress,
+        )
+    finally:
+        if progress is not None:
+            progress.close()
+    path = write_plan(args.out / "plan.json", result.to_plan_file())
+    print(summary_table(result))
+    print(f"wrote {path}")
+    return EXIT_OK if result else EXIT_FAILURE

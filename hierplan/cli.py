@@ -177,6 +177,23 @@ def cmd_rcg(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------- plan, check, bench
 
 
+def _plan_arguments(p: argparse.ArgumentParser) -> None:
+    from hierplan.plan_cli import add_plan_arguments
+
+    add_plan_arguments(p)
+
+
+@command(
+    "plan",
+    "plan a scenario, write DIR/plan.json; exit 0 with a plan, 1 without (the file says why)",
+    _plan_arguments,
+)
+def cmd_plan(args: argparse.Namespace) -> int:
+    from hierplan.plan_cli import run_plan
+
+    return run_plan(args)
+
+
 def _check_arguments(p: argparse.ArgumentParser) -> None:
     from hierplan.plan_cli import add_check_arguments
 

@@ -334,3 +334,37 @@ def test_transition_without_a_neighbouring_motion_is_blocked(tumble: Scenario) -
     # The two states before it are connected: the corner pose is reached from the start.
     reached = {res.graph.nodes[n]["node"].layer for n in nx.descendants(res.graph, 0)}
     assert 1 in reached and 2 not in reached
+
+
+def test_cli_opg_writes_path_and_figure(tmp_path, repo) -> None:  # noqa: ANN001
+    from hierplan.cli import main
+
+    out = tmp_path / "out"
+    code = main(
+        ["opg", str(repo / "models" / "shelf.yaml"), "--out", str(out), "--poses-per-state", "3"]
+    )
+    assert code == 0
+    doc = json.loads((out / "opg.json").read_text())
+    assert doc["status"] == "found" and doc["scenario"] == "shelf"
+    assert len(doc["motions"]) == len(doc["path"]) - 1 >= 1
+    assert doc["path"][0]["pose"] == [0.0, 0.35, 0.0]
+    assert doc["counts"]["nodes"] >= len(doc["contact_path"])
+    assert all(
+        c["mode"] in ("sticking", "sliding", "breaking", "making")
+        for m in doc["motions"]
+        for c in m["contacts"]
+    )
+    assert (out / "opg_path.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (
+        main(
+            [
+                "opg",
+                str(repo / "models" / "shelf.yaml"),
+                "--out",
+                str(out),
+                "--poses-per-state",
+                "0",
+            ]
+        )
+        == 2
+    )

@@ -51,7 +51,7 @@ from __future__ import annotations
 import enum
 import math
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -1636,4 +1636,106 @@ def _no_path_reason(b: _Builder) -> str:
     return (
         f"the goal pose is not connected to the {len(b.layers[-1]) - 1} other poses of its "
         f"state {state_to_str(S)} (layer {len(b.path) - 1})"
+    )
+
+
+# ----------------------------------------------------------------------------- over contact paths
+
+
+@dataclass
+class ContactPathSearch:
+    """Outcome of :func:`plan_over_contact_paths`; truthy iff a pose path was found.
+
+    Attributes:
+        result: the object-pose result of the last contact path tried (``None`` if none was).
+        contact_path: that contact path.
+        tried: contact paths for which an OPG was built.
+        skipped: contact paths skipped because they contain a blocked transition.
+        blocked: the transitions found blocked, in the order found.
+        reason: why no pose path was found (empty when found).
+        time_s: wall-clock time.
+    """
+
+    result: ObjectPoseResult | None
+    contact_path: list[ContactState]
+    tried: int
+    skipped: int
+    blocked: list[tuple[ContactState, ContactState]]
+    reason: str
+    time_s: float
+
+    def __bool__(self) -> bool:
+        return bool(self.result)
+
+
+def plan_over_contact_paths(
+    scenario: Scenario,
+    contact_paths: Iterable[Sequence[ContactState]],
+    *,
+    max_paths: int = 100,
+    seed: int | None = None,
+    poses_per_state: int | None = None,
+    time_limit_s: float | None = None,
+    checker: ValidityChecker | None = None,
+) -> ContactPathSearch:
+    """Builds OPGs along contact paths in the given order until one has a pose path.
+
+    A contact path that contains a transition an earlier OPG found blocked
+    (:attr:`ObjectPoseResult.blocked`) is skipped without building its OPG. Blocking depends on
+    the sampled poses, so this pruning is a heuristic: with more poses per state a blocked
+    transition might be realised.
+
+    Args:
+        scenario: the scenario.
+        contact_paths: candidate contact-state paths, best first (e.g.
+            :meth:`~hierplan.planners.object_contact.ObjectContactResult.paths`).
+        max_paths: most OPGs built.
+        seed, poses_per_state, checker: as for :func:`plan_object_poses`.
+        time_limit_s: budget for all OPGs together (default: the scenario's).
+    """
+    t0 = time.perf_counter()
+    limit = scenario.planner.time_limit_s if time_limit_s is None else float(time_limit_s)
+    checker = checker or ValidityChecker(scenario)
+    blocked: list[tuple[ContactState, ContactState]] = []
+    tried = skipped = 0
+    last: ObjectPoseResult | None = None
+    last_path: list[ContactState] = []
+    reason = "no contact path was given"
+    for cpath in contact_paths:
+        cpath = list(cpath)
+        if tried >= max_paths:
+            reason = f"no pose path along the first {tried} contact paths tried"
+            break
+        left = limit - (time.perf_counter() - t0)
+        if left <= 0:
+            reason = f"time limit of {limit:g} s reached after {tried} contact paths"
+            break
+        if any(pair in blocked for pair in zip(cpath[:-1], cpath[1:], strict=False)):
+            skipped += 1
+            continue
+        tried += 1
+        last, last_path = (
+            plan_object_poses(
+                scenario,
+                cpath,
+                seed=seed,
+                poses_per_state=poses_per_state,
+                time_limit_s=left,
+                checker=checker,
+            ),
+            cpath,
+        )
+        if last:
+            reason = ""
+            break
+        reason = last.reason
+        if last.blocked is not None:
+            blocked.append((last.blocked[1], last.blocked[2]))
+        if last.status is OPGStatus.TIMEOUT:
+            break
+    else:
+        if last is not None and not last:
+            reason = f"no pose path along any of the {tried} contact paths tried ({reason})"
+    return ContactPathSearch(
+        last, last_path, tried, skipped, blocked, reason, time.perf_counter() - t0
     )

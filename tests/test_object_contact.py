@@ -5,18 +5,22 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
 import math
 
 import networkx as nx
 import numpy as np
 import pytest
+from conftest import MODELS
 
+from hierplan.cli import main
 from hierplan.collision import CollisionWorld
 from hierplan.contacts import (
     FREE,
     PrincipalContact,
     detect_contact_state,
     state_contains,
+    state_from_list,
     state_to_str,
 )
 from hierplan.geometry import Feature
@@ -320,3 +324,38 @@ def test_a_time_limit_returns_a_timeout_result(tumble):
     assert r.status is OCGStatus.TIMEOUT and not r
     assert "time limit" in r.reason and r.path == []
     assert r.states_valid <= r.states_generated
+
+
+# ----------------------------------------------------------------------------- command line
+
+
+def test_ocg_command_writes_the_graph_and_the_figure(tmp_path, capsys, tumble):
+    out = tmp_path / "out"
+    assert main(["ocg", str(MODELS / "tumble.yaml"), "--out", str(out), "--dpi", "60"]) == 0
+    text = capsys.readouterr().out
+    assert "tumble: found" in text and "path: 7 states" in text
+    doc = json.loads((out / "ocg.json").read_text())
+    assert doc["status"] == "found" and doc["seed_source"] == "user" and doc["user_seeds"]
+    states = {s["id"]: s for s in doc["states"]}
+    world = CollisionWorld.from_scenario(tumble)
+    path = [state_from_list(states[i]["pcs"]) for i in doc["path"]]
+    assert [state_to_str(s) for s in path] == doc["path_text"]
+    assert path[0] == detect_contact_state(tumble, tumble.X_WO_start)
+    for i in doc["path"]:
+        s = states[i]
+        assert realizes(tumble, world, state_from_list(s["pcs"]), np.array(s["witness"]))
+    assert doc["counts"]["states"] == len(doc["states"]) == doc["counts"]["states_valid"]
+    assert all(a in states and b in states for a, b in doc["edges"])
+    assert (out / "ocg_path.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_ocg_command_without_a_path_exits_1_and_still_writes_the_json(tmp_path, capsys):
+    src = tmp_path / "two-tables.yaml"
+    src.write_text(TWO_TABLES.replace("PREHENSILE", "false"))
+    out = tmp_path / "out"
+    assert main(["ocg", str(src), "--out", str(out), "--no-seeds", "--seed", "3"]) == 1
+    assert "no_path" in capsys.readouterr().out
+    doc = json.loads((out / "ocg.json").read_text())
+    assert doc["status"] == "no_path" and doc["path"] == [] and doc["random_seed"] == 3
+    assert not (out / "ocg_path.png").exists()
+    assert main(["ocg", str(src), "--out", str(out), "--seed", "-1"]) == 2

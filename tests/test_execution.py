@@ -444,3 +444,23 @@ def test_plans_written_for_the_validator_execute(name):
     r = simulate(sc, parse_plan(doc, name))
     assert r.success and r.states_followed, r.summary()
     assert r.within_force_limit
+
+
+def test_friction_cone_clip_and_capped_correction():
+    from hierplan.execution.controller import capped_correction, friction_cone_clip
+
+    n = np.array([0.0, 1.0])  # outward normal of a top face: inward is -y
+    # 1 mm in, 2 mm sideways with mu = 0.5: the sideways part is cut to 0.5 mm
+    np.testing.assert_allclose(friction_cone_clip(np.array([2e-3, -1e-3]), n, 0.5), [5e-4, -1e-3])
+    inside = np.array([-4e-4, -1e-3])
+    np.testing.assert_allclose(friction_cone_clip(inside, n, 0.5), inside)
+    away = np.array([3e-3, 1e-3])  # pointing out of the object: no contact force, unchanged
+    np.testing.assert_allclose(friction_cone_clip(away, n, 0.5), away)
+    # a 0.1 rad turn moves a point 0.2 m from the origin by ~2 cm; a 5 mm cap takes a quarter
+    X = np.zeros(3)
+    X_goal = np.array([0.0, 0.0, 0.1])
+    p = [np.array([0.2, 0.0])]
+    Xc = capped_correction(X, X_goal, p, 0.005)
+    moved = np.hypot(*(transform_points(Xc, p[0]) - p[0]))
+    assert moved == pytest.approx(0.005, rel=1e-3) and 0 < Xc[2] < 0.1  # chord vs arc
+    np.testing.assert_allclose(capped_correction(X, X_goal, p, 1.0), X_goal)

@@ -5,29 +5,40 @@ state ``[q_d; v_d]`` of the fingers' PD-controlled joints. It walks through the 
 
 Transfer (``X_{k-1} -> X_k`` by a translation, a rotation about ``pivot`` or a prehensile move).
     The step's reference progress is ``s_ref(t) = min(1, (t - t_k) / T_k)`` with
-    ``T_k = max(|dp| / translation_speed, |dtheta| / rotation_speed)``. The measured progress
-    ``s_meas`` is the measured pose projected on the motion. The command pose ``X_cmd`` is the
-    *measured* pose advanced along the planned motion by ``clip(s_ref - s_meas, -ds, ds)``
-    (a rotation turns about the pivot carried with the measured object), ``ds`` chosen so no
-    contact point leads or lags by more than ``lead`` metres. For finger ``i`` with object-frame
-    contact ``c_i``, outward normal ``n_i`` and planned force ``f_i`` (rotated with the object),
-    with ``dc_i`` the planned velocity of the contact point:
-    ``r_i = X_cmd * (c_i + rho n_i) + sign(dc_i . f_i) delta f_i`` when ``dc_i . f_i > 0``
-    (paper: ``dr = sign(dc . f) delta f``), ``r_i = X_cmd * (c_i + rho n_i) - backoff f_i/|f_i|``
-    when ``dc_i . f_i < 0`` (slightly detached), ``rho`` the finger radius. A prehensile move
-    tracks the planned pose ``X(s_cmd)``, ``s_cmd = clip(s_ref, s_meas - ds, s_meas + ds)``,
-    every finger squeezing with ``delta f_i``. The step ends when the object is within
-    ``position_tolerance`` and ``angle_tolerance`` of ``X_k`` and ``s_ref = 1`` or ``s_meas >= 1``,
-    or after ``timeout_factor * T_k + timeout_margin``.
+    ``T_k = max(|dp| / translation_speed, |dtheta| / rotation_speed)``; the measured progress
+    ``s_meas`` is the measured pose projected on the motion and ``e = s_ref - s_meas`` the lag,
+    ``e_d = clip(e L, -lead, lead)`` in metres of contact travel (``L`` the largest distance a
+    contact travels over the step). For finger ``i`` with object-frame contact ``c_i``, outward
+    normal ``n_i``, planned force ``f_i`` (turned with the object) and planned contact velocity
+    ``dc_i``, the target is the contact of the *measured* pose one finger radius ``rho`` out,
+    ``X_meas * (c_i + rho n_i)``, plus an offset ``o_i = drive_i + correction_i``:
+
+    - ``drive_i`` follows the paper's ``dr = sign(dc . f) delta f``: when ``dc_i . f_i > 0`` the
+      finger pushes along its force, ``(delta |f_i| + max(e_d, 0)) f_i / |f_i|`` (harder when
+      the object lags; scaled down to nothing as it runs ``lead`` ahead); when
+      ``dc_i . f_i < 0`` it is slightly detached, ``-backoff f_i / |f_i|``; otherwise 0.
+    - ``correction_i`` moves the contact towards the planned pose at the measured progress,
+      ``X(s_meas)`` (drift off the path: a turned box during a translation, a slipped pivot),
+      by at most ``correction`` metres at the contacts, and, when the object runs ahead of the
+      schedule, back along the motion by at most ``lead``: a finger that backed off then
+      catches the object.
+
+    ``o_i`` is clipped into the friction cone (tangential part at most ``mu`` times the inward
+    normal part) so that the PD force does not make the finger slip. A prehensile move tracks
+    the planned pose ``X(s_cmd)``, ``s_cmd = clip(s_ref, s_meas - ds, s_meas + ds)`` with ``ds``
+    the progress of ``lead`` metres of contact travel, every finger squeezing with
+    ``delta f_i``. The step ends when the object is within ``position_tolerance`` and
+    ``angle_tolerance`` of ``X_k`` and ``s_ref = 1`` or ``s_meas >= 1``, or after
+    ``timeout_factor * T_k + timeout_margin``.
 
 Transit (the object stays at ``X_k``; fingers are added, removed or moved).
     Contacts are mapped through the pose measured when the step begins. First every arriving
     finger travels around the object (:mod:`hierplan.execution.routes`) to ``clearance`` off its
     contact along the outward normal, approaches along the normal and presses with
-    ``delta f``; then every leaving finger lifts off along the normal and parks
-    ``park_distance`` out, and a finger that changes contact lifts off, goes around and
-    approaches its new point. Fingers that keep their contact hold it with ``delta f``
-    throughout. Transits are pure position control.
+    ``delta f``; then every leaving finger lifts off along the normal and parks on it,
+    ``park_distance`` out or farther, clear of the object's later motion, and a finger that
+    changes contact lifts off, goes around and approaches its new point. Fingers that keep
+    their contact hold it with ``delta f`` throughout. Transits are pure position control.
 
 ``delta`` defaults to ``1 / finger_kp`` so that a finger at rest on a rigid object applies its
 planned force.
@@ -77,7 +88,10 @@ class ControllerParams:
         approach_speed: speed of the last ``clearance`` of an approach or lift-off (m/s).
         delta: push gain (m/N) of ``dr = sign(dc . f) delta f``; ``None`` means ``1 / finger_kp``.
         backoff: how far a finger whose force opposes its contact's motion detaches (m).
-        lead: largest lead or lag of the commanded contact points over the measured ones (m).
+        lead: the extra push (m of PD offset along the planned force) of a driving finger when
+            the object lags its schedule, and the largest pull-back when it runs ahead.
+        correction: largest displacement (m) at the contacts of the correction towards the
+            planned path (off-path drift).
         clearance: distance off the object of approach and lift-off points (m).
         park_distance: distance off the object where a released finger waits (m).
         position_tolerance: the object is at a step's pose within this distance (m) ...
@@ -94,11 +108,12 @@ class ControllerParams:
     approach_speed: float = 0.03
     delta: float | None = None
     backoff: float = 0.002
-    lead: float = 0.004
+    lead: float = 0.008
+    correction: float = 0.025
     clearance: float = 0.01
     park_distance: float = 0.04
-    position_tolerance: float = 0.003
-    angle_tolerance: float = 0.03
+    position_tolerance: float = 0.005
+    angle_tolerance: float = 0.05
     timeout_factor: float = 3.0
     timeout_margin: float = 1.0
     settle_time: float = 0.2
@@ -374,6 +389,42 @@ def contact_displacement_scale(motion: Motion, contacts: list[np.ndarray]) -> fl
 def finger_point(X: Pose, c: ObjectContact, offset_normal: float) -> np.ndarray:
     """World point ``X * (c.p_O + offset_normal * c.n_O)``."""
     return transform_points(X, c.p_O + offset_normal * c.n_O)
+
+
+def capped_correction(X: Pose, X_goal: Pose, points_O: list[np.ndarray], cap: float) -> Pose:
+    """``X`` moved towards ``X_goal``, scaled down so no point of ``points_O`` moves more than
+    ``cap`` metres (``X + a (X_goal - X)``, the angle difference wrapped, ``0 <= a <= 1``)."""
+    X = np.asarray(X, float)
+    d = np.asarray(X_goal, float) - X
+    d[2] = float(wrap_angle(d[2]))
+    if not points_O:
+        return X + d
+    P0 = transform_points(X, np.array(points_O))
+    P1 = transform_points(X + d, np.array(points_O))
+    worst = float(np.max(np.hypot(*(P1 - P0).T)))
+    return X + (min(1.0, cap / worst) if worst > 0 else 1.0) * d
+
+
+def friction_cone_clip(o_W: np.ndarray, n_W: np.ndarray, mu: float) -> np.ndarray:
+    """``o_W`` with its tangential part limited to ``mu`` times its inward normal part.
+
+    ``o_W`` is a finger's commanded offset into the object (``n_W`` the outward normal); the PD
+    force follows the offset, so keeping it inside the friction cone keeps the finger from
+    slipping. An offset pointing out of the object (no contact force) is returned unchanged.
+
+    >>> friction_cone_clip(np.array([2.0, -1.0]), np.array([0.0, 1.0]), 0.5).tolist()
+    [0.5, -1.0]
+    """
+    o_W = np.asarray(o_W, float)
+    inward = -float(o_W @ n_W)
+    if inward <= 0.0:
+        return o_W
+    t_W = np.array([-n_W[1], n_W[0]])
+    along = float(o_W @ t_W)
+    limit = mu * inward
+    if abs(along) <= limit:
+        return o_W
+    return -inward * n_W + np.sign(along) * limit * t_W
 
 
 def hold_point(X: Pose, c: ObjectContact, rho: float, delta: float) -> np.ndarray:
@@ -704,25 +755,46 @@ class PlanController(LeafSystem):
             s_cmd = float(np.clip(s_ref, s_meas - ds, s_meas + ds))
             X_cmd = m.pose_at(min(max(s_cmd, 0.0), 1.0))
         else:
-            X_cmd = advance_pose(m, X_meas, float(np.clip(s_ref - s_meas, -ds, ds)))
+            X_cmd = m.pose_at(min(max(s_meas, 0.0), 1.0))
+        contacts = [c for c in st.fingers if c is not None]
+        # off the path: back towards the planned pose at the measured progress (capped); ahead
+        # of the schedule: back along the motion by at most ``lead`` at the contacts
+        X_corr = capped_correction(X_meas, X_cmd, [c.p_O for c in contacts], self.params.correction)
+        if s_ref < s_meas and m.type != "prehensile":
+            X_corr = advance_pose(m, X_corr, max(s_ref - s_meas, -ds))
+        e = s_ref - s_meas
+        e_d = float(np.clip(e * st.contact_travel, -self.params.lead, self.params.lead))
         P = np.zeros((self.num_fingers, 2))
         V = np.zeros((self.num_fingers, 2))
         for i, c in enumerate(st.fingers):
             if c is None:
                 P[i] = ex.parks[i]
                 continue
-            base = finger_point(X_cmd, c, self.rho)
-            f_W = rotate_vectors(X_cmd[2], c.f_O)
-            sign = 1.0 if m.type == "prehensile" else st.push_sign[i]
-            if sign > 0:
-                base = base + self.delta * f_W
-            elif sign < 0:
-                n = float(np.hypot(*f_W))
-                base = base - self.params.backoff * (
-                    f_W / n if n > 0 else rotate_vectors(X_cmd[2], -c.n_O)
+            V[i] = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), rate)
+            if m.type == "prehensile":
+                P[i] = finger_point(X_cmd, c, self.rho) + self.delta * rotate_vectors(
+                    X_cmd[2], c.f_O
                 )
-            P[i] = base
-            V[i] = point_velocity_at(m, X_cmd, finger_point(X_cmd, c, 0.0), rate)
+                continue
+            base = finger_point(X_meas, c, self.rho)
+            correction = finger_point(X_corr, c, 0.0) - finger_point(X_meas, c, 0.0)
+            f_W = rotate_vectors(X_meas[2], c.f_O)
+            mag = float(np.hypot(*f_W))
+            u = f_W / mag if mag > 0 else rotate_vectors(X_meas[2], -c.n_O)
+            sign = st.push_sign[i]
+            if sign > 0:
+                drive = (self.delta * mag + max(e_d, 0.0)) * u
+                if e_d < 0:
+                    drive = max(0.0, 1.0 + e_d / self.params.lead) * self.delta * f_W
+            elif sign < 0:
+                drive = -self.params.backoff * u
+            else:
+                drive = np.zeros(2)
+            P[i] = base + friction_cone_clip(
+                drive + correction,
+                rotate_vectors(X_meas[2], c.n_O),
+                self.scenario.robot.friction,
+            )
         return P, V, s_ref, s_meas
 
     def _transfer_done(

@@ -514,6 +514,7 @@ def plan(
     time_limit_s: float | None = None,
     progress: ProgressCallback | None = None,
     backtracking: Backtracking | None = None,
+    contact_path: Sequence[ContactState] | None = None,
 ) -> PlanResult:
     """Plans a scenario: the whole planner (paper II, IV), hierarchical or combined.
 
@@ -528,7 +529,9 @@ def plan(
         surface_discretization: robot contact points on the object boundary.
         time_limit_s: wall-clock budget of the whole run (> 0).
         progress: called when a stage starts and when it finishes.
-        backtracking: bounds of the backtracking search (hierarchical only).
+        backtracking: bounds of the backtracking search.
+        contact_path: follow only this contact-state path instead of planning object contacts
+            (the paper's Tables I-II fix one).
 
     Returns:
         A :class:`PlanResult`; :meth:`PlanResult.to_plan_file` gives the plan file.
@@ -544,8 +547,12 @@ def plan(
     if planner == "combined":
         from hierplan.planners.combined import plan_combined
 
-        return plan_combined(scenario, progress=progress)
-    return plan_hierarchical(scenario, progress=progress, backtracking=backtracking)
+        return plan_combined(
+            scenario, contact_path=contact_path, progress=progress, backtracking=backtracking
+        )
+    return plan_hierarchical(
+        scenario, contact_path=contact_path, progress=progress, backtracking=backtracking
+    )
 
 
 def with_parameters(
@@ -590,11 +597,21 @@ def with_parameters(
 def plan_hierarchical(
     scenario: Scenario,
     *,
+    contact_path: Sequence[ContactState] | None = None,
     progress: ProgressCallback | None = None,
     backtracking: Backtracking | None = None,
 ) -> PlanResult:
     """The hierarchical planner with backtracking (module docstring), parameters from
-    ``scenario.planner``."""
+    ``scenario.planner``.
+
+    Args:
+        scenario: the problem.
+        contact_path: follow only this contact-state path (the object-contact stage is not
+            run; its statistics stay zero but for ``path_nodes``), as the paper's Tables I-II
+            do with their fixed 9-state path.
+        progress: called when a stage starts and finishes.
+        backtracking: bounds of the backtracking search.
+    """
     from hierplan.planners.object_contact import OCGStatus, plan_object_contacts
     from hierplan.planners.object_pose import OPGStatus, plan_object_poses
     from hierplan.planners.robot_contact import RobotContactStatus, plan_robot_contacts
@@ -609,43 +626,50 @@ def plan_hierarchical(
     solver = ForceFeasibilitySolver()
 
     # ------------------------------------------------------------ object contacts
-    run.start("object_contact", "building the object-contact graph")
-    oc = plan_object_contacts(
-        scenario, seed=seed, time_limit_s=max(run.clock.remaining(), 1e-3), checker=checker
-    )
-    t = run.tally["object_contact"]
-    t.attempts = 1
-    t.nodes = oc.graph.number_of_nodes()
-    t.path_nodes = len(oc.path)
-    t.time_s = oc.time_s
-    t.programs_solved = oc.programs_solved
-    t.extra = {"states_generated": oc.states_generated, "edges": oc.graph.number_of_edges()}
-    run.record(Attempt("object_contact", 0, 0, 0, bool(oc), oc.reason, oc.time_s))
-    run.done(
-        "object_contact",
-        bool(oc),
-        f"{t.nodes} states, path of {t.path_nodes}" if oc else oc.reason,
-    )
-    if not oc:
-        status = PlanStatus.TIMEOUT if oc.status is OCGStatus.TIMEOUT else PlanStatus.NO_PLAN
-        return run.result(status, Failure("object_contact", oc.reason), oc=oc)
+    oc = None
+    if contact_path is None:
+        run.start("object_contact", "building the object-contact graph")
+        oc = plan_object_contacts(
+            scenario, seed=seed, time_limit_s=max(run.clock.remaining(), 1e-3), checker=checker
+        )
+        t = run.tally["object_contact"]
+        t.attempts = 1
+        t.nodes = oc.graph.number_of_nodes()
+        t.path_nodes = len(oc.path)
+        t.time_s = oc.time_s
+        t.programs_solved = oc.programs_solved
+        t.extra = {"states_generated": oc.states_generated, "edges": oc.graph.number_of_edges()}
+        run.record(Attempt("object_contact", 0, 0, 0, bool(oc), oc.reason, oc.time_s))
+        run.done(
+            "object_contact",
+            bool(oc),
+            f"{t.nodes} states, path of {t.path_nodes}" if oc else oc.reason,
+        )
+        if not oc:
+            status = PlanStatus.TIMEOUT if oc.status is OCGStatus.TIMEOUT else PlanStatus.NO_PLAN
+            return run.result(status, Failure("object_contact", oc.reason), oc=oc)
 
     # ------------------------------------------------ object poses and robot contacts
     banned: set[tuple[ContactState, ...]] = set()
     banned_edges: set[frozenset[ContactState]] = set()
     last_failure = Failure("object_pose", "no contact-state path was tried")
-    last_path: list[ContactState] = list(oc.path)
     last_op: ObjectPoseResult | None = None
     last_rc: RobotContactResult | None = None
-    paths = contact_paths(
-        oc.graph,
-        oc.start_state,
-        oc.goal_state,
-        oc.path,
-        banned if bt.prune_failed_prefixes else None,
-        run.clock.expired,
-        banned_edges,
-    )
+    if oc is not None:
+        last_path: list[ContactState] = list(oc.path)
+        paths: Iterator[list[ContactState]] = contact_paths(
+            oc.graph,
+            oc.start_state,
+            oc.goal_state,
+            oc.path,
+            banned if bt.prune_failed_prefixes else None,
+            run.clock.expired,
+            banned_edges,
+        )
+    else:
+        last_path = list(contact_path)
+        paths = iter([last_path])
+        run.tally["object_contact"].path_nodes = len(last_path)
     n_paths = 0
     for ci, cpath in enumerate(paths):
         if ci >= bt.max_contact_paths:

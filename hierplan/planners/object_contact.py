@@ -44,9 +44,10 @@ Validity tests, by the number of PCs:
   separating-axis test (:func:`separation_distances`) and confirmed with :func:`realizes`. A
   grid family that no candidate realises gets one IPOPT solve from its least-penetrating
   candidate when that one came within :data:`NEAR_MISS_DEPTH`;
-* three or more PCs: the IPOPT program of
-  :func:`hierplan.programs.geometric_validity.build_geometric_validity_program`, started at the
-  witnesses of its sub-states, then the checker's own restarts.
+* three or more PCs: every sub-state with one PC fewer must be valid (near a pose of ``k``
+  PCs, moving off one contact keeps the others); then the IPOPT program of
+  :func:`hierplan.programs.geometric_validity.build_geometric_validity_program` is solved from
+  the witnesses of those sub-states.
 
 Every witness passes :func:`realizes` (collision core and contact detection) before it counts.
 
@@ -132,6 +133,7 @@ class FreeIntervals:
     lengths: dict[tuple[str, int], float]
     tol: float
     covered_vertices: frozenset[tuple[str, int]] = frozenset()
+    """``(obstacle, vertex index)`` of the vertices another obstacle covers."""
 
     def touchable(self, pc: PrincipalContact) -> bool:
         """Whether ``pc``'s obstacle feature has a part no other obstacle covers.
@@ -892,11 +894,6 @@ class StateValidity:
 
     def is_valid(self, state: ContactState) -> bool:
         return bool(self.pieces(state))
-
-    def witness(self, state: ContactState) -> Pose | None:
-        """The witness of the first piece of ``state`` (``None`` if invalid)."""
-        ps = self.pieces(state)
-        return next(iter(ps.values())) if ps else None
 
     def give(self, state: ContactState, X_WO: Pose) -> Piece | None:
         """Makes ``X_WO`` (the start or goal pose) the witness of its piece of ``state``."""

@@ -40,7 +40,7 @@ from hierplan.execution.plant import (
 )
 from hierplan.execution.routes import finger_route, inflate_convex, segment_enters
 from hierplan.execution.simulate import follows_sequence, simulate
-from hierplan.geometry import transform_points
+from hierplan.geometry import cross2, transform_points
 from hierplan.motion import Motion
 from hierplan.plan import PlanFileError
 
@@ -464,3 +464,22 @@ def test_friction_cone_clip_and_capped_correction():
     moved = np.hypot(*(transform_points(Xc, p[0]) - p[0]))
     assert moved == pytest.approx(0.005, rel=1e-3) and 0 < Xc[2] < 0.1  # chord vs arc
     np.testing.assert_allclose(capped_correction(X, X_goal, p, 1.0), X_goal)
+
+
+def test_grasp_squeeze_adds_no_net_force_or_torque():
+    from hierplan.execution.controller import ObjectContact, grasp_squeeze
+
+    def contact(p):
+        return ObjectContact(0, 0.0, np.array(p), np.array([0.0, 1.0]), np.zeros(2))
+
+    X = np.array([0.3, 0.2, 0.4])
+    cs = [contact([-0.125, 0.038]), contact([0.125, -0.038])]
+    f = grasp_squeeze(X, cs, 4.0)
+    p = transform_points(X, np.array([c.p_O for c in cs]))
+    np.testing.assert_allclose(f[0] + f[1], 0.0, atol=1e-12)
+    torque = sum(float(cross2(pi - X[:2], fi)) for pi, fi in zip(p, f, strict=True))
+    assert torque == pytest.approx(0.0, abs=1e-12)
+    assert float(np.hypot(*f[0])) == pytest.approx(4.0)
+    assert float(f[0] @ (p[1] - p[0])) > 0  # towards the other finger
+    # one finger alone (or three) gets nothing
+    assert all(np.all(v == 0) for v in grasp_squeeze(X, [cs[0], None], 4.0))

@@ -92,6 +92,8 @@ class ControllerParams:
             the object lags its schedule, and the largest pull-back when it runs ahead.
         correction: largest displacement (m) at the contacts of the correction towards the
             planned path (off-path drift).
+        squeeze: internal force (N) added along the line between two grasping fingers in
+            prehensile moves and free-state holds, for friction margin (no net wrench).
         clearance: distance off the object of approach and lift-off points (m).
         park_distance: distance off the object where a released finger waits (m).
         position_tolerance: the object is at a step's pose within this distance (m) ...
@@ -110,6 +112,7 @@ class ControllerParams:
     backoff: float = 0.002
     lead: float = 0.008
     correction: float = 0.025
+    squeeze: float = 4.0
     clearance: float = 0.01
     park_distance: float = 0.04
     position_tolerance: float = 0.005
@@ -175,6 +178,7 @@ class ResolvedStep:
         push_sign: ``sign(dc . f)`` per finger for a non-prehensile transfer.
         dc_W: planned contact velocity per unit progress, per finger (transfers).
         contact_travel: largest distance a finger contact travels over the transfer (m).
+        held: the object touches nothing but the fingers at the step's pose (free state).
     """
 
     index: int
@@ -186,6 +190,7 @@ class ResolvedStep:
     push_sign: tuple[float, ...] = ()
     dc_W: tuple[np.ndarray | None, ...] = ()
     contact_travel: float = 0.0
+    held: bool = False
 
 
 def _object_contact(
@@ -279,7 +284,7 @@ def resolve_plan(scenario: Scenario, plan: Plan, params: ControllerParams) -> li
             for j, fc in enumerate(st.fingers)
         )
         if st.kind != "transfer":
-            out.append(ResolvedStep(i, st.kind, st.X_WO, fingers, None))
+            out.append(ResolvedStep(i, st.kind, st.X_WO, fingers, None, held=not plan.state_of(st)))
         else:
             for j, (a, b) in enumerate(zip(prev_fingers, fingers, strict=True)):
                 if (a is None) != (b is None) or (a is not None and not a.same_point(b)):
@@ -425,6 +430,26 @@ def friction_cone_clip(o_W: np.ndarray, n_W: np.ndarray, mu: float) -> np.ndarra
     if abs(along) <= limit:
         return o_W
     return -inward * n_W + np.sign(along) * limit * t_W
+
+
+def grasp_squeeze(X: Pose, contacts: list[ObjectContact | None], force: float) -> list[np.ndarray]:
+    """Extra forces (N, world) that squeeze a grasp without changing its net force.
+
+    With exactly two fingers on the object each pushes ``force`` towards the other's contact
+    point: equal and opposite along the line joining them, so the net force and torque stay as
+    planned while both normal forces, hence the friction available, grow. Otherwise zeros.
+    """
+    out = [np.zeros(2) for _ in contacts]
+    on = [i for i, c in enumerate(contacts) if c is not None]
+    if len(on) != 2 or force <= 0:
+        return out
+    a, b = (transform_points(X, contacts[i].p_O) for i in on)
+    d = b - a
+    n = float(np.hypot(*d))
+    if n > 0:
+        out[on[0]] = force * d / n
+        out[on[1]] = -force * d / n
+    return out
 
 
 def hold_point(X: Pose, c: ObjectContact, rho: float, delta: float) -> np.ndarray:
@@ -724,6 +749,7 @@ class PlanController(LeafSystem):
 
     def _transit_targets(self, ex: ExecutorState, t: float) -> tuple[np.ndarray, np.ndarray]:
         st = self.steps[ex.step]
+        squeeze = grasp_squeeze(ex.X_hold, list(st.fingers), self.params.squeeze)
         P = np.zeros((self.num_fingers, 2))
         V = np.zeros((self.num_fingers, 2))
         for i in range(self.num_fingers):
@@ -739,6 +765,8 @@ class PlanController(LeafSystem):
                 P[i] = ex.parks[i]
             else:
                 P[i] = self._hold_point(ex.X_hold, c)
+                if st.held and ex.phase == 1:
+                    P[i] = P[i] + self.delta * squeeze[i]
         return P, V
 
     # --------------------------------------------------------------- transfers
@@ -757,6 +785,7 @@ class PlanController(LeafSystem):
         else:
             X_cmd = m.pose_at(min(max(s_meas, 0.0), 1.0))
         contacts = [c for c in st.fingers if c is not None]
+        squeeze = grasp_squeeze(X_cmd, list(st.fingers), self.params.squeeze)
         # off the path: back towards the planned pose at the measured progress (capped); ahead
         # of the schedule: back along the motion by at most ``lead`` at the contacts
         X_corr = capped_correction(X_meas, X_cmd, [c.p_O for c in contacts], self.params.correction)
@@ -772,9 +801,7 @@ class PlanController(LeafSystem):
                 continue
             V[i] = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), rate)
             if m.type == "prehensile":
-                P[i] = finger_point(X_cmd, c, self.rho) + self.delta * rotate_vectors(
-                    X_cmd[2], c.f_O
-                )
+                P[i] = self._hold_point(X_cmd, c) + self.delta * squeeze[i]
                 continue
             base = finger_point(X_meas, c, self.rho)
             correction = finger_point(X_corr, c, 0.0) - finger_point(X_meas, c, 0.0)

@@ -437,7 +437,15 @@ def contact_paths(
 
     if first_t is not None and not is_banned(first_t):
         yield list(first_t)
+    if start == goal:  # the only simple path
+        if first_t != (start,):
+            yield [start]
+        return
     for length in range(dist[start] + 1, graph.number_of_nodes() + 1):
+        if banned_edges:
+            kept = nx.restricted_view(graph, [], [tuple(e) for e in banned_edges if len(e) == 2])
+            if not nx.has_path(kept, start, goal):
+                return
         stack: list[tuple[ContactState, ...]] = [(start,)]
         while stack:
             if expired():

@@ -1,0 +1,232 @@
+"""The whole planner: plans for the paper's scenarios checked by the independent validator,
+determinism, exit codes, scenarios without a plan, timeouts and the combined baseline.
+
+Small settings (2 poses per state, surface discretization 12) keep the file fast; the paper's
+grid runs in ``benchmarks/paper_tables.py``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+from pathlib import Path
+
+import pytest
+
+from hierplan.cli import main
+from hierplan.contacts import PrincipalContact
+from hierplan.geometry import Feature
+from hierplan.plan import read_plan, strip_timings
+from hierplan.plan_cli import TerminalProgress
+from hierplan.planners.hierarchical import (
+    ProgressEvent,
+    contact_paths,
+    plan,
+)
+from hierplan.scenario import load_scenario
+from hierplan.validate_plan import validate_plan
+
+REPO = Path(__file__).resolve().parents[1]
+MODELS = REPO / "models"
+SMALL = ["--poses-per-state", "2", "--surface-discretization", "12", "--seed", "0", "--quiet"]
+
+
+def _plan_cli(scenario: Path, out: Path, *extra: str) -> tuple[int, dict, float]:
+    t0 = time.perf_counter()
+    code = main(["plan", str(scenario), "--out", str(out), *extra])
+    elapsed = time.perf_counter() - t0
+    return code, json.loads((out / "plan.json").read_text()), elapsed
+
+
+@pytest.fixture(scope="module")
+def tumble_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tumble")
+    return (out, *_plan_cli(MODELS / "tumble.yaml", out, *SMALL))
+
+
+@pytest.fixture(scope="module")
+def shelf_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("shelf")
+    return (out, *_plan_cli(MODELS / "shelf.yaml", out, *SMALL))
+
+
+def _kinds(d: dict) -> list[str]:
+    return [s["kind"] for s in d["steps"]]
+
+
+def test_tumble_plan_passes_the_independent_check(tumble_run, capsys):
+    out, code, d, _ = tumble_run
+    assert code == 0 and d["status"] == "success" and d["failure"] is None
+    scenario = load_scenario(MODELS / "tumble.yaml")
+    report = validate_plan(scenario, read_plan(out / "plan.json"))
+    assert report, [str(v) for v in report.violations]
+    assert main(["check", str(MODELS / "tumble.yaml"), str(out / "plan.json")]) == 0
+    assert "valid:" in capsys.readouterr().out
+    # the block stands between start and goal: the plan must touch it on the way
+    assert any(pc["obstacle"] == "block" for s in d["contact_states"] for pc in s)
+    assert _kinds(d)[0] == "start" and "transfer" in _kinds(d)
+    assert all(s["motion"]["type"] != "prehensile" for s in d["steps"] if s["kind"] == "transfer")
+    st = d["stats"]
+    assert st["robot_contact"]["path_nodes"] == len(d["steps"])
+    assert st["object_contact"]["path_nodes"] >= len(d["contact_states"])
+    stage_time = sum(st[k]["time_s"] for k in ("object_contact", "object_pose", "robot_contact"))
+    assert stage_time <= st["total_time_s"]
+    assert d["params"] == {
+        "planner": "hierarchical",
+        "poses_per_state": 2,
+        "surface_discretization": 12,
+        "random_seed": 0,
+        "time_limit_s": 600.0,
+        "prehensile": False,
+        "contact_tolerance": 1e-3,
+    }
+
+
+def test_shelf_plan_slides_then_grasps(shelf_run):
+    out, code, d, _ = shelf_run
+    assert code == 0
+    scenario = load_scenario(MODELS / "shelf.yaml")
+    report = validate_plan(scenario, read_plan(out / "plan.json"))
+    assert report, [str(v) for v in report.violations]
+    assert [] in d["contact_states"]  # through the free state
+    transfers = [s for s in d["steps"] if s["kind"] == "transfer"]
+    assert any(s["motion"]["type"] == "prehensile" for s in transfers)
+    assert any(e["mode"] == "sliding" for s in transfers for e in s["environment"])
+
+
+def test_same_seed_gives_the_same_plan(shelf_run):
+    _, _, d, _ = shelf_run
+    scenario = load_scenario(MODELS / "shelf.yaml")
+    again = plan(scenario, seed=0, poses_per_state=2, surface_discretization=12)
+    assert strip_timings(again.to_plan_file().to_dict()) == strip_timings(d)
+
+
+def test_bad_input_exits_2(tmp_path, capsys):
+    assert main(["plan", str(tmp_path / "missing.yaml"), "--out", str(tmp_path)]) == 2
+    assert "no such file" in capsys.readouterr().err
+    assert not (tmp_path / "plan.json").exists()
+    for bad in (["--poses-per-state", "0"], ["--time-limit", "-1"], ["--planner", "fast"]):
+        with pytest.raises(SystemExit) as info:
+            main(["plan", str(MODELS / "tumble.yaml"), "--out", str(tmp_path), *bad])
+        assert info.value.code == 2
+    assert not (tmp_path / "plan.json").exists()
+    with pytest.raises(ValueError, match="unknown planner"):
+        plan(load_scenario(MODELS / "tumble.yaml"), planner="fast")
+
+
+BOX = """
+name: {name}
+object:
+  vertices: [[-0.08, -0.10], [0.08, -0.10], [0.08, 0.10], [-0.08, 0.10]]
+  mass: 1.0
+obstacles:
+  - name: table
+    vertices: [[-0.40, -0.05], [0.80, -0.05], [0.80, 0.0], [-0.40, 0.0]]
+    friction: {friction}
+robot: {{fingers: {fingers}, friction: 0.8, max_force: {max_force}}}
+start: [0.0, 0.10, 0.0]
+goal: {goal}
+planner: {{poses_per_state: 2, surface_discretization: 12, time_limit_s: 120,
+           prehensile: false}}
+"""
+
+
+@pytest.mark.parametrize(
+    ("name", "friction", "fingers", "max_force", "goal", "words"),
+    [
+        # pushing the box needs more than mu m g = 4.9 N of horizontal force
+        ("push-weak", 0.5, 2, 2.0, [0.1, 0.1, 0.0], "finger forces <= 2 N"),
+        # tipping it over with one finger needs the pivot to stick (mu >= 0.3 here)
+        ("tip-slippery", 0.05, 1, 20.0, [0.18, 0.08, -1.5707963267948966], "no transfer"),
+    ],
+)
+def test_scenarios_without_a_plan(tmp_path, name, friction, fingers, max_force, goal, words):
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(
+        BOX.format(name=name, friction=friction, fingers=fingers, max_force=max_force, goal=goal)
+    )
+    code, d, elapsed = _plan_cli(path, tmp_path / "out", "--quiet")
+    assert code == 1
+    assert d["status"] == "no_plan" and d["steps"] == []
+    assert d["failure"]["stage"] == "robot_contact"
+    assert words in d["failure"]["reason"]
+    assert elapsed < 60.0  # the limit is 120 s
+    assert d["attempts_total"] >= 1 and d["attempts"][-1]["ok"] is False
+    assert main(["check", str(path), str(tmp_path / "out" / "plan.json")]) == 1
+
+
+def test_timeout_is_recorded(tmp_path):
+    code, d, elapsed = _plan_cli(
+        MODELS / "tumble.yaml", tmp_path, "--time-limit", "0.05", "--quiet"
+    )
+    assert code == 1 and d["status"] == "timeout"
+    assert d["failure"]["stage"] in ("object_contact", "object_pose", "robot_contact")
+    assert "time limit" in d["failure"]["reason"]
+    assert elapsed < 10.0
+
+
+def test_combined_planner_on_the_same_contact_path(shelf_run):
+    _, _, d, _ = shelf_run
+    scenario = load_scenario(MODELS / "shelf.yaml")
+    hier = plan(scenario, seed=0, poses_per_state=2, surface_discretization=12)
+    comb = plan(
+        scenario,
+        planner="combined",
+        seed=0,
+        poses_per_state=2,
+        surface_discretization=12,
+        contact_path=hier.contact_path,
+    )
+    assert comb and comb.params.planner == "combined"
+    report = validate_plan(scenario, comb.to_plan_file())
+    assert report, [str(v) for v in report.violations]
+    c = comb.stats.extra["combined"]
+    # one graph over every pose of the OPG holds at least the RCG of one pose path, and its
+    # search over all pose paths at once needs no more steps than the hierarchical plan
+    assert c["nodes"] >= hier.stats.robot_contact.nodes
+    assert len(comb.robot_contact.steps) <= len(hier.robot_contact.steps)
+    assert comb.to_plan_file().to_dict()["stats"]["combined"]["nodes"] == c["nodes"]
+
+
+def test_progress_events_and_terminal_lines():
+    scenario = load_scenario(MODELS / "shelf.yaml")
+    events: list[ProgressEvent] = []
+    result = plan(scenario, poses_per_state=2, progress=events.append)
+    assert result
+    starts = [e for e in events if e.phase == "start"]
+    dones = [e for e in events if e.phase == "done"]
+    assert len(starts) == len(dones) == result.attempts_total
+    assert [e.stage for e in starts][:2] == ["object_contact", "object_pose"]
+    assert dones[-1].stage == "robot_contact" and dones[-1].ok
+    assert all(a.elapsed_s <= b.elapsed_s for a, b in zip(events, events[1:], strict=False))
+    stream = io.StringIO()
+    shown = TerminalProgress(stream, live=False)
+    for e in events:
+        shown(e)
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == len(dones)
+    assert "robot_contact" in lines[-1] and " ok " in lines[-1]
+
+
+def _state(*pcs: tuple[str, str, str]) -> frozenset:
+    return frozenset(PrincipalContact(o, Feature.parse(a), Feature.parse(b)) for o, a, b in pcs)
+
+
+def test_contact_paths_by_length_with_pruning():
+    import networkx as nx
+
+    s, a, b, c, g = (_state(("t", f"v{i}", "e0")) for i in range(5))
+    G = nx.Graph([(s, a), (a, g), (s, b), (b, c), (c, g), (b, g), (s, c)])
+    paths = list(contact_paths(G, s, g))
+    lengths = [len(p) for p in paths]
+    assert lengths == sorted(lengths) and lengths[0] == 3
+    assert all(p[0] == s and p[-1] == g and len(set(p)) == len(p) for p in paths)
+    assert len(paths) == len({tuple(p) for p in paths}) == 5  # every simple path once
+    first = [s, c, g]
+    assert next(contact_paths(G, s, g, first)) == first
+    banned = {(s, b)}
+    assert all(p[:2] != [s, b] for p in contact_paths(G, s, g, banned=banned))
+    no_ag = list(contact_paths(G, s, g, banned_edges={frozenset((a, g))}))
+    assert all((a, g) not in zip(p, p[1:], strict=False) for p in no_ag)
+    assert len(no_ag) == 4

@@ -194,6 +194,23 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return run_plan(args)
 
 
+def _bench_arguments(p: argparse.ArgumentParser) -> None:
+    from hierplan.bench import add_arguments
+
+    add_arguments(p)
+
+
+@command(
+    "bench",
+    "reproduce the paper's Tables Ia, Ib, II, IIIa, IIIb; write docs/benchmarks.md",
+    _bench_arguments,
+)
+def cmd_bench(args: argparse.Namespace) -> int:
+    from hierplan.bench import run_cli
+
+    return run_cli(args)
+
+
 def _check_arguments(p: argparse.ArgumentParser) -> None:
     from hierplan.plan_cli import add_check_arguments
 

@@ -14,7 +14,7 @@ LINTED := $(wildcard hierplan tests benchmarks examples)
 .PHONY: help venv demo test lint bench clean
 
 help:
-	@echo "make demo   validate and draw $(SCENARIO) into $(OUT)/"
+	@echo "make demo   validate, draw, plan and check $(SCENARIO) into $(OUT)/"
 	@echo "make test   run the whole test suite (tests/ and the doctests of hierplan/)"
 	@echo "make lint   ruff check and format check"
 	@echo "make bench  collision micro-benchmark"
@@ -34,6 +34,8 @@ venv: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/hierplan validate $(SCENARIO)
 	$(BIN)/hierplan show $(SCENARIO) --out $(OUT)
+	$(BIN)/hierplan plan $(SCENARIO) --out $(OUT)
+	$(BIN)/hierplan check $(SCENARIO) $(OUT)/plan.json
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 tests --doctest-modules hierplan

@@ -107,7 +107,7 @@ class FingerContact:
             "point": list(self.p_W),
             "force": list(self.f_W),
         }
-        return {**dict(self.extra), **d}
+        return _with_extra(d, self.extra)
 
 
 @dataclass(frozen=True)
@@ -134,7 +134,7 @@ class EnvironmentForce:
             "force": list(self.f_W),
             "mode": self.mode,
         }
-        return {**dict(self.extra), **d}
+        return _with_extra(d, self.extra)
 
 
 @dataclass(frozen=True)
@@ -161,7 +161,7 @@ class StepMotion:
             "pivot": None if self.pivot_W is None else list(self.pivot_W),
             "k": self.k,
         }
-        return {**dict(self.extra), **d}
+        return _with_extra(d, self.extra)
 
 
 @dataclass(frozen=True)
@@ -194,7 +194,7 @@ class PlanStep:
             "environment": [e.to_dict() for e in self.environment],
             "motion": None if self.motion is None else self.motion.to_dict(),
         }
-        return {**dict(self.extra), **d}
+        return _with_extra(d, self.extra)
 
 
 @dataclass(frozen=True)
@@ -219,7 +219,7 @@ class StageStats:
         d["time_s"] = self.time_s
         if self.programs_solved is not None:
             d["programs_solved"] = self.programs_solved
-        return {**dict(self.extra), **d}
+        return _with_extra(d, self.extra)
 
 
 @dataclass(frozen=True)
@@ -240,7 +240,7 @@ class PlanStats:
         d: dict[str, Any] = {s: self.stage(s).to_dict() for s in STAGES}
         d["backtracks"] = self.backtracks
         d["total_time_s"] = self.total_time_s
-        return {**dict(self.extra), **d}
+        return _with_extra(d, self.extra)
 
 
 @dataclass(frozen=True)
@@ -271,7 +271,7 @@ class PlanParams:
             "surface_discretization": self.surface_discretization,
             "random_seed": self.random_seed,
         }
-        return {**dict(self.extra), **d}
+        return _with_extra(d, self.extra)
 
 
 @dataclass(frozen=True)
@@ -311,7 +311,7 @@ class Plan:
             "contact_states": [[pc.to_dict() for pc in s] for s in self.contact_states],
             "steps": [s.to_dict() for s in self.steps],
         }
-        return {**dict(self.extra), **d}
+        return _with_extra(d, self.extra)
 
     @staticmethod
     def from_dict(data: Any, file: str = "<dict>") -> Plan:
@@ -321,6 +321,11 @@ class Plan:
             PlanFileError: listing every malformed field.
         """
         return _Reader(file).plan(data)
+
+
+def _with_extra(d: dict[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
+    """``d`` followed by the extra fields that do not repeat one of its keys."""
+    return {**d, **{k: v for k, v in extra.items() if k not in d}}
 
 
 # --------------------------------------------------------------------------------- file I/O

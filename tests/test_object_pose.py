@@ -230,7 +230,7 @@ def test_walled_off_goal_has_no_path(tumble: Scenario) -> None:
     )
     res = plan_object_poses(sc, [S(pc("table", "e0", "e2"))], seed=0, poses_per_state=8)
     assert res.status is OPGStatus.NO_PATH and not res
-    assert "goal" in res.reason and res.path == [] and res.motions == []
+    assert "goal pose is not reachable" in res.reason and res.path == [] and res.motions == []
     assert res.next_path().status is OPGStatus.NO_PATH
     # Without the wall the same request succeeds with one slide.
     open_sc = replace(sc, obstacles=(tumble.obstacles[0],))

@@ -499,6 +499,18 @@ def family_pose(scenario: Scenario, state: ContactState, theta: float) -> Pose |
     return np.array([t[0], t[1], theta])
 
 
+def state_freedom(state: ContactState) -> int:
+    """Degrees of freedom a state leaves the planar object, counting one constraint per
+    vertex-edge or edge-vertex PC and two per edge-edge or vertex-vertex PC.
+
+    >>> from hierplan.geometry import Feature
+    >>> state_freedom(frozenset([PrincipalContact("t", Feature("e", 0), Feature("e", 2))]))
+    1
+    """
+    used = sum(2 if pc.kind in ("edge-edge", "vertex-vertex") else 1 for pc in state)
+    return 3 - used
+
+
 def _pose_distance(A: Pose, B: Pose, radius: float) -> float:
     return float(np.hypot(B[0] - A[0], B[1] - A[1])) + radius * abs(float(wrap_angle(B[2] - A[2])))
 
@@ -1002,10 +1014,14 @@ class _Builder:
                     return
 
     def _sample(self, i: int) -> None:
+        """``k`` poses of layer ``i``'s state; a state whose contacts leave no freedom
+        (:func:`state_freedom` <= 0) has isolated poses only, so two are asked for there."""
         self._tick()
         solved0 = self.vc.programs_solved
         rng = np.random.default_rng([self.seed, i])
-        for X in self.vc.sample_poses(self.path[i], self.k, rng):
+        S = self.path[i]
+        k, attempts = (self.k, 4) if state_freedom(S) > 0 else (min(self.k, 2), 2)
+        for X in self.vc.sample_poses(S, k, rng, attempts_per_pose=attempts):
             _, new = self.add_node(X, i, "sample")
             self.counts.sampled += int(new)
         self.counts.validity_programs += self.vc.programs_solved - solved0
@@ -1632,10 +1648,12 @@ def _no_path_reason(b: _Builder) -> str:
             f"no transition from state {i} ({state_to_str(b.path[i])}) to state {i + 1} "
             f"({state_to_str(b.path[i + 1])}) was found from the {n} poses reached in state {i}"
         )
-    S = b.path[-1]
+    last = len(b.path) - 1
+    reach = nx.descendants(b.G, b.start) | {b.start}
+    n = sum(1 for v in reach if b.nodes[v].layer == last)
     return (
-        f"the goal pose is not connected to the {len(b.layers[-1]) - 1} other poses of its "
-        f"state {state_to_str(S)} (layer {len(b.path) - 1})"
+        f"the goal pose is not reachable: {n} poses of its state {state_to_str(b.path[last])} "
+        f"(layer {last}) are reached from the start, none of them connects to the goal"
     )
 
 

@@ -368,3 +368,28 @@ def test_cli_opg_writes_path_and_figure(tmp_path, repo) -> None:  # noqa: ANN001
         )
         == 2
     )
+
+
+def test_one_dof_family_connection(tumble: Scenario) -> None:
+    """Leaning on the block with the corner on the table, the box can only move along a
+    one-parameter family; the connection alternates rotations about one contact and slides
+    along it, and every step stays in the state (the other contact opens by at most half the
+    tolerance, so its slides close it: mode "making")."""
+    lean = TUMBLE_PATH[2]
+    start, goal = family_pose(tumble, lean, -0.9), family_pose(tumble, lean, -1.0)
+    sc = replace(
+        tumble,
+        start=tuple(float(v) for v in start),
+        goal=tuple(float(v) for v in goal),
+    )
+    res = plan_object_poses(sc, [lean], seed=0, poses_per_state=1)
+    assert res, res.reason
+    check_pose_path(sc, res, [lean])
+    types = [m.type for m in res.motions]
+    assert len(types) >= 4 and set(types) == {"rotation", "translation"}
+    assert all(a != b for a, b in zip(types[:-1], types[1:], strict=True))
+    assert any("making" in m.extra["modes"] for m in res.motions)
+    tol = sc.planner.contact_tolerance
+    for m in res.motions:
+        for z in lean:
+            assert -1e-12 <= float(pc_gaps(sc, z, m.X_end)[0]) <= 0.5 * tol + 1e-12

@@ -12,9 +12,11 @@ a pose path from the start to the goal pose:
    or translation along, the contacts that the less-constrained state keeps (lifting off along
    the contact normals when it is the free state); *making* -- each pose of the less-constrained
    state is rotated about or slid along its kept contact until the new contact is made, the step
-   found by a 1-D root find on the new contact's signed gap. The new pose becomes a node of the
-   other layer, connected to its origin; a directed edge always points from layer ``i`` to
-   ``i + 1`` so that every graph path follows ``pi_oc`` exactly.
+   solved in closed form from the new contact's signed gap (a sinusoid of the angle along a
+   rotation, linear along a slide). The new pose becomes a node of the other layer, connected to
+   its origin; a directed edge always points from layer ``i`` to ``i + 1`` so that every graph
+   path follows ``pi_oc`` exactly. The graph is built layer by layer and the build stops, with
+   :attr:`ObjectPoseResult.blocked` set, when no pose of the next layer can be reached.
 3. **Connections within a layer** (Fig. 8, steps 1 and 3) by contact-preserving motions after Ji
    and Xiao, each one or two pure primitives (extra waypoints are kept on the edge):
 
@@ -626,9 +628,6 @@ class StateOracle:
         """The contact state at each pose of ``X`` (``(K, 3)``)."""
         return [self.states_by_id[int(k)] for k in self.codes(X)]
 
-    def state(self, X: Pose) -> ContactState:
-        return self.states_by_id[int(self.codes(np.asarray(X, dtype=float)[None])[0])]
-
     def _signatures(
         self, V: np.ndarray, Q: np.ndarray, distances: bool = False
     ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
@@ -703,15 +702,6 @@ class MotionChecker:
     def samples(self, prim: Primitive) -> np.ndarray:
         n = max(1, math.ceil(prim.vertex_travel(self.poly.vertices) / self.spacing))
         return prim.poses(np.linspace(0.0, 1.0, n + 1))
-
-    def pose_ok(self, X: Pose, state: ContactState) -> bool:
-        """Whether ``X`` is collision-free and in exactly ``state``."""
-        if not np.all(np.isfinite(X)):
-            return False
-        return (
-            self.oracle.state(X) == state
-            and self.world.penetration_depth(X) <= PENETRATION_TOLERANCE
-        )
 
     def states_ok(self, items: Sequence[Item]) -> np.ndarray:
         """Per item: whether the states along it are ``s_from`` throughout (when

@@ -393,3 +393,22 @@ def test_one_dof_family_connection(tumble: Scenario) -> None:
     for m in res.motions:
         for z in lean:
             assert -1e-12 <= float(pc_gaps(sc, z, m.X_end)[0]) <= 0.5 * tol + 1e-12
+
+
+def test_end_to_end_over_ocg_paths(tumble: Scenario) -> None:
+    """The object-contact planner's paths, shortest first, with blocked transitions skipped:
+    the first pose path found re-checks independently and avoids every blocked transition."""
+    from hierplan.planners.object_contact import plan_object_contacts
+    from hierplan.planners.object_pose import plan_over_contact_paths
+
+    checker = ValidityChecker(tumble)
+    oc = plan_object_contacts(tumble, seed=0, checker=checker)
+    assert oc, oc.reason
+    search = plan_over_contact_paths(
+        tumble, oc.paths(), seed=0, poses_per_state=5, checker=checker, max_paths=50
+    )
+    assert search, search.reason
+    assert search.result.contact_path == search.contact_path and search.tried >= 1
+    check_pose_path(tumble, search.result, search.contact_path)
+    pairs = set(zip(search.contact_path[:-1], search.contact_path[1:], strict=True))
+    assert not pairs & set(search.blocked)

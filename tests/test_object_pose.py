@@ -74,6 +74,27 @@ def _travel(m, verts: np.ndarray) -> float:  # noqa: ANN001
     return float(np.hypot(d[0], d[1])) + float(np.max(np.hypot(*verts.T))) * abs(float(d[2]))
 
 
+def sat_depth(A: np.ndarray, B: np.ndarray) -> float:
+    """Exact penetration depth of two convex ccw polygons by the separating-axis theorem."""
+    depth = math.inf
+    for P in (A, B):
+        e = np.roll(P, -1, axis=0) - P
+        for n in np.stack([e[:, 1], -e[:, 0]], axis=1) / np.hypot(e[:, 0], e[:, 1])[:, None]:
+            a, b = A @ n, B @ n
+            depth = min(depth, min(a.max(), b.max()) - max(a.min(), b.min()))
+    return max(depth, 0.0)
+
+
+def penetration(scenario: Scenario, world: CollisionWorld, X: np.ndarray) -> float:
+    """The collision core's depth, confirmed by an exact separating-axis depth when it reports
+    a penetration (pymunk reports a spurious depth for polygons touching at two vertices)."""
+    depth = world.penetration_depth(X)
+    if depth <= PENETRATION_TOLERANCE:
+        return depth
+    V = scenario.object.polygon.at(X)
+    return max(sat_depth(V, o.polygon.vertices) for o in scenario.obstacles)
+
+
 def check_pose_path(scenario: Scenario, result, contact_path) -> None:  # noqa: ANN001
     """Independent check of a returned pose path (collision core + contact detection only)."""
     world = CollisionWorld.from_scenario(scenario)
@@ -91,7 +112,7 @@ def check_pose_path(scenario: Scenario, result, contact_path) -> None:  # noqa: 
             seq.append(n.state)
     assert seq == list(contact_path)
     for node in path:
-        assert world.penetration_depth(node.pose) <= PENETRATION_TOLERANCE
+        assert penetration(scenario, world, node.pose) <= PENETRATION_TOLERANCE
         assert detect_contact_state(scenario, node.pose) == node.state
     for j, m in enumerate(motions):
         a, b = path[j], path[j + 1]
@@ -112,7 +133,7 @@ def check_pose_path(scenario: Scenario, result, contact_path) -> None:  # noqa: 
         states = []
         for s in np.linspace(0.0, 1.0, n + 1):
             X = m.pose_at(float(s))
-            assert world.penetration_depth(X) <= PENETRATION_TOLERANCE, (j, s)
+            assert penetration(scenario, world, X) <= PENETRATION_TOLERANCE, (j, s)
             states.append(detect_contact_state(scenario, X))
         switch = [k for k in range(1, len(states)) if states[k] != states[k - 1]]
         if a.state == b.state:
@@ -124,10 +145,13 @@ def check_pose_path(scenario: Scenario, result, contact_path) -> None:  # noqa: 
         assert len(m.extra["contact_points"]) == len(cps) == len(m.extra["modes"])
         for cp, mode in zip(m.extra["contact_points"], m.extra["modes"], strict=True):
             assert mode in ("sticking", "sliding", "breaking", "making")
-            if mode != "making":
-                assert m.contact_mode(cp) == mode
-            else:
+            if mode == "making":
                 assert float(pc_gaps(scenario, cp.pc, m.X_start)[0]) > 0.0
+            elif m.contact_mode(cp) is None:
+                # A vertex at an obstacle corner leaving one face along the other.
+                assert mode == "breaking" and cp.pc.kind == "vertex-vertex"
+            else:
+                assert m.contact_mode(cp) == mode
 
 
 @pytest.fixture(scope="module")
@@ -412,3 +436,10 @@ def test_end_to_end_over_ocg_paths(tumble: Scenario) -> None:
     check_pose_path(tumble, search.result, search.contact_path)
     pairs = set(zip(search.contact_path[:-1], search.contact_path[1:], strict=True))
     assert not pairs & set(search.blocked)
+
+
+def test_sat_depth_known_answers() -> None:
+    sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    assert sat_depth(sq, sq + [0.75, 0.9]) == pytest.approx(0.1)
+    assert sat_depth(sq, sq + [1.0, 1.0]) == 0.0  # corners touch
+    assert sat_depth(sq, sq + [2.0, 0.0]) == 0.0

@@ -81,7 +81,7 @@ from hierplan.geometry import (
     transform_points,
     wrap_angle,
 )
-from hierplan.motion import Motion, rotation_about, translation
+from hierplan.motion import MODE_SPEED_TOL, Motion, rotation_about, translation
 from hierplan.programs.geometric_validity import (
     ValidityChecker,
     edge_edge_orientation,
@@ -1412,10 +1412,23 @@ class _Builder:
 def _contact_modes(
     scenario: Scenario, motion: Motion, state: ContactState
 ) -> tuple[list[ContactPoint], list[str]]:
+    """Per environment contact point at the start of ``motion``: its mode.
+
+    :meth:`Motion.contact_mode` decides, except for a point it finds moving into its obstacle:
+    a point of a vertex-vertex PC that moves along the other obstacle edge at that corner leaves
+    this edge's face (``breaking``); a point within the tolerance but apart (a one-DOF family
+    step) is ``making``: it closes, carrying no force until it touches.
+    """
     cps = environment_contact_points(scenario, motion.X_start, state)
     modes = []
-    for cp in cps:
+    for k, cp in enumerate(cps):
         mode = motion.contact_mode(cp)
+        if mode is None and cp.pc.kind == "vertex-vertex":
+            v = motion.point_velocity(cp.p_W)
+            scale = max(1.0, float(np.hypot(*(cp.p_W - np.asarray(motion.X_start[:2])))))
+            others = [o for j, o in enumerate(cps) if j != k and o.pc == cp.pc]
+            if others and all(float(v @ o.n_W) >= -MODE_SPEED_TOL * scale for o in others):
+                mode = "breaking"
         if mode is None:
             gap = float(pc_gaps(scenario, cp.pc, motion.X_start)[0])
             mode = "making" if gap > 1e-9 else "penetrating"

@@ -46,6 +46,7 @@ from hierplan.planners.hierarchical import (
     _Run,
     contact_paths,
     derived_seed,
+    keep_failure,
     layer_links,
     reached_layer,
 )
@@ -262,7 +263,7 @@ def plan_combined(
         banned, banned_edges = set(), set()
         run.tally["object_contact"].path_nodes = len(contact_path)
 
-    last_failure = Failure("object_pose", "no contact-state path was tried")
+    last_failure: Failure | None = None  # the first failure at the deepest stage
     last_path: list[ContactState] = []
     last_op = None
     for ci, cpath in enumerate(paths):
@@ -303,8 +304,11 @@ def plan_combined(
             if op.status is OPGStatus.TIMEOUT:
                 return _timeout(run, "object_pose", cpath, oc, op, extra(), op.reason)
             if not op:
-                last_failure = Failure(
-                    "object_pose", f"contact path {ci + 1} ({_path_text(cpath)}): {op.reason}"
+                last_failure = keep_failure(
+                    last_failure,
+                    Failure(
+                        "object_pose", f"contact path {ci + 1} ({_path_text(cpath)}): {op.reason}"
+                    ),
                 )
                 far = reached_layer(op)
                 if bt.prune_failed_prefixes and r == 0 and 0 <= far < len(cpath) - 1:
@@ -349,8 +353,9 @@ def plan_combined(
             if cg.timed_out:
                 return _timeout(run, "robot_contact", cpath, oc, op, extra(), why)
             if not ok:
-                last_failure = Failure(
-                    "robot_contact", f"contact path {ci + 1} ({_path_text(cpath)}): {why}"
+                last_failure = keep_failure(
+                    last_failure,
+                    Failure("robot_contact", f"contact path {ci + 1} ({_path_text(cpath)}): {why}"),
                 )
                 run.backtracks += 1
                 continue
@@ -377,8 +382,13 @@ def plan_combined(
             run.done("robot_contact", bool(rc), f"{len(rc.steps)} steps" if rc else rc.reason)
             if rc:
                 return run.result(PlanStatus.SUCCESS, None, cpath, oc, op, rc, extra())
-            last_failure = Failure("robot_contact", f"steps along the combined path: {rc.reason}")
+            last_failure = keep_failure(
+                last_failure,
+                Failure("robot_contact", f"steps along the combined path: {rc.reason}"),
+            )
             run.backtracks += 1
+    if last_failure is None:
+        last_failure = Failure("object_pose", "no contact-state path was tried")
     if run.clock.expired():
         return _timeout(run, last_failure.stage, last_path, oc, last_op, extra())
     return run.result(PlanStatus.NO_PLAN, last_failure, last_path, oc, last_op, None, extra())

@@ -22,6 +22,9 @@ different solutions in the previous searches"), bounded by :class:`Backtracking`
   order of length: first the OCG's own path, then every simple path of the OCG by increasing
   number of states (ties in a fixed order of the states' text).
 
+When nothing works, the failure reported is the first one at the deepest stage reached (the
+first robot-contact failure if any robot-contact search ran); the plan file lists every attempt.
+
 Failed prefixes (``prune_failed_prefixes``): the number of simple contact paths grows
 exponentially with their length, so failures are remembered. When the first OPG of a contact
 path gets no further than state ``f`` (its reachable layers end there), the prefix
@@ -660,7 +663,7 @@ def plan_hierarchical(
     # ------------------------------------------------ object poses and robot contacts
     banned: set[tuple[ContactState, ...]] = set()
     banned_edges: set[frozenset[ContactState]] = set()
-    last_failure = Failure("object_pose", "no contact-state path was tried")
+    last_failure: Failure | None = None  # the first failure at the deepest stage
     last_op: ObjectPoseResult | None = None
     last_rc: RobotContactResult | None = None
     if oc is not None:
@@ -723,8 +726,11 @@ def plan_hierarchical(
             if op.status is OPGStatus.TIMEOUT:
                 return _timeout(run, "object_pose", cpath, oc, op, last_rc, op.reason)
             if not op:
-                last_failure = Failure(
-                    "object_pose", f"contact path {ci + 1} ({_path_text(cpath)}): {op.reason}"
+                last_failure = keep_failure(
+                    last_failure,
+                    Failure(
+                        "object_pose", f"contact path {ci + 1} ({_path_text(cpath)}): {op.reason}"
+                    ),
                 )
                 far = reached_layer(op)
                 if bt.prune_failed_prefixes and r == 0 and 0 <= far < len(cpath) - 1:
@@ -782,15 +788,20 @@ def plan_hierarchical(
                     return run.result(PlanStatus.SUCCESS, None, cpath, oc, op, rc)
                 if rc.status is RobotContactStatus.TIMEOUT:
                     return _timeout(run, "robot_contact", cpath, oc, op, rc, rc.reason)
-                last_failure = Failure(
-                    "robot_contact",
-                    f"pose path {k + 1} of contact path {ci + 1} ({_path_text(cpath)}): "
-                    f"{rc.reason}",
+                last_failure = keep_failure(
+                    last_failure,
+                    Failure(
+                        "robot_contact",
+                        f"pose path {k + 1} of contact path {ci + 1} ({_path_text(cpath)}): "
+                        f"{rc.reason}",
+                    ),
                 )
                 rc_fail_layer = max(rc_fail_layer, robot_failure_layer(op, rc))
                 run.backtracks += 1
         if bt.prune_failed_prefixes and 0 <= rc_fail_layer < len(cpath) - 1:
             banned.add(tuple(cpath[: rc_fail_layer + 1]))
+    if last_failure is None:
+        last_failure = Failure("object_pose", "no contact-state path was tried")
     if run.clock.expired():
         return _timeout(run, last_failure.stage, last_path, oc, last_op, last_rc)
     tried = (
@@ -811,6 +822,21 @@ def plan_hierarchical(
         last_op,
         last_rc,
     )
+
+
+_STAGE_DEPTH = {"object_contact": 0, "object_pose": 1, "robot_contact": 2}
+
+
+def keep_failure(current: Failure | None, new: Failure) -> Failure:
+    """The failure a run reports: the first one at the deepest stage reached.
+
+    >>> a, b = Failure("object_pose", "a"), Failure("robot_contact", "b")
+    >>> keep_failure(keep_failure(keep_failure(None, a), b), Failure("robot_contact", "c")).reason
+    'b'
+    """
+    if current is None or _STAGE_DEPTH[new.stage] > _STAGE_DEPTH[current.stage]:
+        return new
+    return current
 
 
 def _path_text(path: Sequence[ContactState]) -> str:

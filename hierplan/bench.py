@@ -229,6 +229,24 @@ def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
         ],
         e2e_rows,
     )
+    from hierplan.contacts import state_to_str
+
+    notes = [
+        "Contact-state paths held fixed below (found by the end-to-end runs):",
+        "",
+    ]
+    for name, cpath in contact_paths.items():
+        notes.append(f"- {name} ({len(cpath)} states): " + " -> ".join(map(state_to_str, cpath)))
+    notes += [
+        "",
+        "Counts as defined here: OPG nodes are every pose node built (samples, transition nodes "
+        "of Fig. 8, start and goal); *nodes in path* are the OPG nodes on the pose path (the "
+        "motions between them may add waypoints, which the RCG then covers). RCG nodes are the "
+        "accessible, stabilisable robot contact states `(pose, (c1, c2))` with ordered finger "
+        "assignments; *nodes in path* is the number of plan steps. The combined graph has a node "
+        "per pose of the OPG (waypoints included) and per assignment.",
+    ]
+    rep.text("\n".join(notes))
     if not all(contact_paths.values()):
         return _finish(cfg, rep, t_start)
 

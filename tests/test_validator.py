@@ -450,3 +450,17 @@ def test_goal_angle_is_compared_modulo_a_full_turn():
     assert _check(scenario, d)
     scenario = box_scenario([0.18, 0.08, math.pi / 2])
     assert "goal" in _checks(_check(scenario, d))
+
+
+def test_cone_hull_of_a_vertex_vertex_contact():
+    from hierplan.validate_plan import _cone_excess
+
+    up, right = np.array([0.0, 1.0]), np.array([1.0, 0.0])
+    # frictionless: the hull of the two normals is the first quadrant
+    assert _cone_excess(np.array([1.0, 1.0]), [up, right], 0.0) == 0.0
+    assert _cone_excess(np.array([-1.0, 1.0]), [up, right], 0.0) == pytest.approx(1.0)
+    assert _cone_excess(np.array([-1.0, -1.0]), [up, right], 0.0) == pytest.approx(math.sqrt(2))
+    # with mu = 0.5 one normal's cone reaches atan(0.5) beyond it
+    f = np.array([-0.4, 1.0])
+    assert _cone_excess(f, [up], 0.5) == 0.0
+    assert _cone_excess(np.array([-0.6, 1.0]), [up], 0.5) > 0.0

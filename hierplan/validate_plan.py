@@ -6,7 +6,8 @@ to read the scenario, and :mod:`hierplan.plan`, which is plain data). What it ch
 (``docs/usage.md`` lists the same rules):
 
 * **Sequence.** Step 0 is the ``start`` step at the scenario's start pose with no fingers; the
-  last step is at the goal pose (angles equal modulo a full turn) with no fingers; every finger list has ``robot.fingers`` entries.
+  last step is at the goal pose (angles equal modulo a full turn) with no fingers; every finger
+  list has ``robot.fingers`` entries.
 * **Transits** keep the pose and contact state, and change fingers only as paper IV-C allows:
   for every finger ``i``, ``c_i = d_i`` or one of them is ``none``.
 * **Transfers** keep every finger's object-frame contact (edge and ``s``) of the previous step;
@@ -17,9 +18,10 @@ to read the scenario, and :mod:`hierplan.plan`, which is plain data). What it ch
 * **Forces.** Start and transit steps: static equilibrium, ``sum f + m g = 0`` and the torque
   about the centre of mass ``= 0``. Non-prehensile transfers: eq. (3), the net wrench with
   gravity ``= k * direction`` with ``k > 0``, at the start pose. Prehensile transfers: they
-  start in the free state (and may end touching, e.g. placing), no environment forces, the fingers alone in static equilibrium and in
-  frictional force closure. Residuals are compared with ``equilibrium`` times the force scale
-  ``max(m g, max |f_i|)`` (times the object's radius for torques).
+  start in the free state (and may end touching, e.g. placing), have no environment forces,
+  and the fingers alone hold the object in static equilibrium and in frictional force closure.
+  Residuals are compared with ``equilibrium`` times the force scale ``max(m g, max |f_i|)``
+  (times the object's radius for torques).
 * **Friction cones.** Fingers: ``mu = robot.friction`` about the inward normal of their edge.
   Environment: ``mu`` of the named obstacle about the contact normal found from the geometry (the
   obstacle edge's normal when the point is inside an obstacle edge, else the object edge's inward

@@ -1,8 +1,11 @@
 """Collision and penetration queries through pymunk.
 
 A :class:`CollisionWorld` holds the fixed obstacles in a pymunk ``Space`` and one query shape for
-the moving object. Penetration depth is pymunk's exact separating-axis depth (the smallest
-translation that separates the two convex polygons); touching or separated shapes give zero.
+the moving object. Penetration depth is the exact separating-axis depth (the smallest translation
+that separates the two convex polygons); touching or separated shapes give zero. pymunk finds the
+candidate pairs and its depth is used as is when it reports (numerically) zero; any positive depth
+it reports is recomputed with :func:`sat_separation`, because pymunk reports a large false depth
+for polygons that touch exactly corner to corner.
 
 Swept checks over a motion are conservative: the motion is cut into pieces small enough that the
 convex hull of the object at a piece's two end poses, inflated by a radius that bounds how far
@@ -23,6 +26,36 @@ from hierplan.geometry import ConvexPolygon, Pose, rotate_pose_about, transform_
 
 PENETRATION_TOLERANCE = 1e-5
 """Default largest penetration depth (m) still counted as collision-free."""
+
+_CONFIRM_DEPTH = 1e-12
+"""pymunk depths above this are recomputed exactly."""
+
+
+def _edge_normals(V: np.ndarray) -> np.ndarray:
+    E = np.roll(V, -1, axis=0) - V
+    N = np.stack([E[:, 1], -E[:, 0]], axis=1)
+    return N / np.hypot(N[:, 0], N[:, 1])[:, None]
+
+
+def sat_separation(A: np.ndarray, B: np.ndarray) -> float:
+    """Signed separating-axis distance of two convex polygons (counter-clockwise vertices).
+
+    Over the edge normals of both polygons, the largest gap between their projections. Positive:
+    the polygons are at least this far apart (a lower bound on their distance, exact unless the
+    closest features are two vertices); negative: they overlap and minus the value is the exact
+    penetration depth (minimum translation distance).
+
+    >>> sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
+    >>> round(sat_separation(sq, sq + [0.9, 0.0]), 12)
+    -0.1
+    >>> round(sat_separation(sq, sq + [1.0, 1.0]), 12)
+    0.0
+    """
+    axes = np.vstack([_edge_normals(A), _edge_normals(B)])
+    pa = A @ axes.T
+    pb = B @ axes.T
+    gaps = np.maximum(pb.min(axis=0) - pa.max(axis=0), pa.min(axis=0) - pb.max(axis=0))
+    return float(gaps.max())
 
 
 @dataclass(frozen=True)
@@ -57,10 +90,12 @@ class CollisionWorld:
         self.obstacle_names = [name for name, _ in obstacles]
         self._space = pymunk.Space()
         self._shape_names: dict[pymunk.Shape, str] = {}
+        self._shape_vertices: dict[pymunk.Shape, np.ndarray] = {}
         for name, poly in obstacles:
             shape = pymunk.Poly(self._space.static_body, [tuple(v) for v in poly.vertices])
             self._space.add(shape)
             self._shape_names[shape] = name
+            self._shape_vertices[shape] = np.asarray(poly.vertices, dtype=float)
         self._body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self._shape = pymunk.Poly(self._body, [tuple(v) for v in object_polygon.vertices])
         self._sweep_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
@@ -79,13 +114,23 @@ class CollisionWorld:
         self._body.position = (float(X_WO[0]), float(X_WO[1]))
         self._body.angle = float(X_WO[2])
 
+    def _hit_depth(self, hit: pymunk.ShapeQueryInfo, V_W: np.ndarray | None) -> float:
+        """Depth of one pymunk hit; positive pymunk depths are recomputed exactly."""
+        depth = max([0.0] + [-p.distance for p in hit.contact_point_set.points])
+        if depth > _CONFIRM_DEPTH:
+            if V_W is None:
+                V_W = self.object_polygon.at(np.array([*self._body.position, self._body.angle]))
+            depth = max(0.0, -sat_separation(V_W, self._shape_vertices[hit.shape]))
+        return depth
+
     def penetration_depth(self, X_WO: Pose) -> float:
         """Largest penetration depth (m) of the object at ``X_WO`` into any obstacle; 0 if none."""
         self._place(X_WO)
         depth = 0.0
+        V_W = None
         for hit in self._query(self._shape):
-            for p in hit.contact_point_set.points:
-                depth = max(depth, -p.distance)
+            d = self._hit_depth(hit, V_W)
+            depth = max(depth, d)
         return depth
 
     def penetrations(self, X_WO: Pose) -> list[Penetration]:
@@ -94,7 +139,7 @@ class CollisionWorld:
         out = []
         for hit in self._query(self._shape):
             pts = hit.contact_point_set.points
-            depth = max([0.0] + [-p.distance for p in pts])
+            depth = self._hit_depth(hit, None)
             n = hit.contact_point_set.normal
             out.append(
                 Penetration(
@@ -114,9 +159,15 @@ class CollisionWorld:
     def _hull_depth(self, points_W: np.ndarray, radius: float) -> float:
         shape = pymunk.Poly(self._sweep_body, [tuple(p) for p in points_W], radius=radius)
         depth = 0.0
+        hull = None
         for hit in self._query(shape):
-            for p in hit.contact_point_set.points:
-                depth = max(depth, -p.distance)
+            d = max([0.0] + [-p.distance for p in hit.contact_point_set.points])
+            if d > _CONFIRM_DEPTH:
+                if hull is None:
+                    hull = np.array([[v.x, v.y] for v in shape.get_vertices()])
+                # Conservative for the rounded hull: it reaches at most `radius` past the hull.
+                d = max(0.0, radius - sat_separation(hull, self._shape_vertices[hit.shape]))
+            depth = max(depth, d)
         return depth
 
     def _swept_depth(self, poses: np.ndarray, reach: float, dtheta_step: float) -> float:

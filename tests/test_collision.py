@@ -244,3 +244,32 @@ def test_world_points_are_unchanged_by_queries(tumble):
     assert transform_points(np.zeros(3), tumble.object.polygon.vertices) == pytest.approx(
         tumble.object.polygon.vertices
     )
+
+
+def test_corner_to_corner_touch_has_zero_depth():
+    """pymunk reports a large false depth when two polygons touch exactly corner to corner; the
+    world recomputes every positive depth with the exact separating-axis test."""
+    import shapely.geometry as sg
+
+    from hierplan.geometry import rotate_vectors
+    from hierplan.scenario import load_scenario
+
+    scenario = load_scenario("models/tumble.yaml")
+    world = CollisionWorld.from_scenario(scenario)
+    block = scenario.obstacle("block").polygon
+    rng = np.random.default_rng(3)
+    touching = 0
+    for _ in range(400):
+        theta = rng.uniform(-np.pi, np.pi)
+        i = int(rng.integers(4))
+        q = block.vertices[int(rng.choice([2, 3]))]
+        xy = q - rotate_vectors(theta, scenario.object.polygon.vertices[i])
+        X = np.array([*xy, theta])
+        V = sg.Polygon(scenario.object.polygon.at(X))
+        areas = [V.intersection(sg.Polygon(o.polygon.vertices)).area for o in scenario.obstacles]
+        if max(areas) < 1e-12:
+            touching += 1
+            assert world.penetration_depth(X) <= 1e-9
+        else:
+            assert world.penetration_depth(X) > 0.0
+    assert touching > 50

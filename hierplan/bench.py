@@ -252,12 +252,14 @@ def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
 
     tumble = load_scenario(cfg.models / "tumble.yaml")
     shelf = load_scenario(cfg.models / "shelf.yaml")
+    measured: dict[str, dict] = {}
     for scenario, poses_grid, paper, title in (
         (tumble, grids["tumble"][0], PAPER_IA, "Table Ia: tumble, object-pose graph"),
         (shelf, grids["shelf"][0], PAPER_IIIA, "Table IIIa: shelf, object-pose graph"),
     ):
         trials = cfg.trials_ia if scenario is tumble else cfg.trials
         rows = _table_a(scenario, contact_paths[scenario.name], poses_grid, trials, cfg, step)
+        measured[f"{scenario.name}_a"] = dict(rows)
         rep.table(
             title,
             f"OPG construction and search on the fixed {len(contact_paths[scenario.name])}-state "
@@ -285,6 +287,7 @@ def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
         (shelf, grids["shelf"][1], PAPER_IIIB, "Table IIIb: shelf, robot-contact graph"),
     ):
         n_ops, rows = _table_b(scenario, contact_paths[scenario.name], ib_poses, discs, cfg, step)
+        measured[f"{scenario.name}_b"] = dict(rows)
         rep.table(
             title,
             f"RCG construction and search over the {n_ops}-pose path of the hierarchical plan "
@@ -371,7 +374,7 @@ def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
         "Speed targets",
         "",
         ["measure", "target (s)", "measured (s)", "paper (s)"],
-        _targets(cells, shelf, contact_paths["shelf"], step),
+        _targets(cells, measured, shelf, contact_paths["shelf"], step),
     )
     return _finish(cfg, rep, t_start)
 
@@ -513,7 +516,7 @@ def _table_2(scenario, cpath, poses_grid, discs, cfg, step) -> dict[tuple[int, i
     return cells
 
 
-def _targets(cells, shelf, shelf_path, step) -> list[list[Any]]:  # noqa: ANN001
+def _targets(cells, measured, shelf, shelf_path, step) -> list[list[Any]]:  # noqa: ANN001
     from hierplan.planners.hierarchical import plan
 
     rows = []
@@ -521,7 +524,7 @@ def _targets(cells, shelf, shelf_path, step) -> list[list[Any]]:  # noqa: ANN001
         if (k, d) in cells:
             rows.append(
                 [
-                    f"tumble hierarchical OPG + RCG, {k} poses / {d}",
+                    f"tumble hierarchical OPG + RCG, {k} poses / {d} (Table II cell)",
                     target,
                     cells[(k, d)]["hier_time"],
                     paper,
@@ -531,10 +534,21 @@ def _targets(cells, shelf, shelf_path, step) -> list[list[Any]]:  # noqa: ANN001
     if comb:
         worst = None if any(t is None for t in comb) else max(comb)
         rows.append(["tumble combined, slowest Table II cell", 120.0, worst, "3 cells > 3 h"])
+    a = measured.get("shelf_a", {}).get(10, {}).get("time")
+    b = measured.get("shelf_b", {}).get(40, {}).get("time")
+    if a is not None and b is not None:
+        rows.append(["shelf Table IIIa (10 poses) + IIIb (40), single runs", 0.5, a + b, 32.6])
     step("shelf: 10 poses per state, discretization 40")
     res = plan(shelf, poses_per_state=10, surface_discretization=40, contact_path=shelf_path)
     t = res.stats.object_pose.time_s + res.stats.robot_contact.time_s if res else None
-    rows.append(["shelf hierarchical OPG + RCG, 10 poses / 40", 0.5, t, 32.6])
+    rows.append(
+        [
+            "shelf planner on the fixed path, 10 poses / 40, pose-path backtracking included",
+            0.5,
+            t,
+            32.6,
+        ]
+    )
     return rows
 
 

@@ -108,6 +108,13 @@ def add_plan_arguments(p: argparse.ArgumentParser) -> None:
         default="hierarchical",
         help="hierarchical (default) or the combined baseline of paper V",
     )
+    p.add_argument(
+        "--max-contact-paths",
+        type=_int_at_least(1),
+        default=None,
+        metavar="N",
+        help="contact-state paths tried while backtracking (default: 200)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress, only the summary")
 
 
@@ -231,11 +238,16 @@ def summary_table(result) -> str:  # noqa: ANN001 - a PlanResult
 
 def run_plan(args: argparse.Namespace) -> int:
     """``hierplan plan SCENARIO --out DIR``: plans and writes ``DIR/plan.json``."""
+    from dataclasses import replace
+
     from hierplan.plan import write_plan
-    from hierplan.planners.hierarchical import plan
+    from hierplan.planners.hierarchical import Backtracking, plan
     from hierplan.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    backtracking = Backtracking()
+    if args.max_contact_paths is not None:
+        backtracking = replace(backtracking, max_contact_paths=args.max_contact_paths)
     progress = None if args.quiet else TerminalProgress(sys.stderr)
     try:
         result = plan(
@@ -246,6 +258,7 @@ def run_plan(args: argparse.Namespace) -> int:
             surface_discretization=args.surface_discretization,
             time_limit_s=args.time_limit,
             progress=progress,
+            backtracking=backtracking,
         )
     finally:
         if progress is not None:

@@ -123,37 +123,77 @@ object:
 obstacles:
   - name: table
     vertices: [[-0.40, -0.05], [0.80, -0.05], [0.80, 0.0], [-0.40, 0.0]]
-    friction: {friction}
-robot: {{fingers: {fingers}, friction: 0.8, max_force: {max_force}}}
+    friction: 0.5
+robot: {{fingers: 2, friction: 0.8, max_force: {max_force}}}
 start: [0.0, 0.10, 0.0]
-goal: {goal}
+goal: [0.1, 0.1, 0.0]
 planner: {{poses_per_state: 2, surface_discretization: 12, time_limit_s: 120,
            prehensile: false}}
 """
 
+# A flat box on a low table must go onto a higher table across a gap: only a grasp can lift it.
+LIFT = """
+name: lift
+object:
+  vertices: [[-0.08, -0.05], [0.08, -0.05], [0.08, 0.05], [-0.08, 0.05]]
+  mass: 0.5
+obstacles:
+  - {{name: low, vertices: [[-0.30, -0.05], [0.20, -0.05], [0.20, 0.0], [-0.30, 0.0]],
+     friction: 0.5}}
+  - {{name: high, vertices: [[0.60, 0.25], [1.00, 0.25], [1.00, 0.30], [0.60, 0.30]],
+     friction: 0.5}}
+robot: {{fingers: 2, friction: {finger_friction}, max_force: 10.0}}
+start: [0.0, 0.05, 0.0]
+goal: [0.80, 0.35, 0.0]
+planner: {{poses_per_state: 2, surface_discretization: 12, time_limit_s: 120, prehensile: true}}
+"""
 
-@pytest.mark.parametrize(
-    ("name", "friction", "fingers", "max_force", "goal", "words"),
-    [
-        # pushing the box needs more than mu m g = 4.9 N of horizontal force
-        ("push-weak", 0.5, 2, 2.0, [0.1, 0.1, 0.0], "finger forces <= 2 N"),
-        # tipping it over with one finger needs the pivot to stick (mu >= 0.3 here)
-        ("tip-slippery", 0.05, 1, 20.0, [0.18, 0.08, -1.5707963267948966], "no transfer"),
-    ],
-)
-def test_scenarios_without_a_plan(tmp_path, name, friction, fingers, max_force, goal, words):
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(
-        BOX.format(name=name, friction=friction, fingers=fingers, max_force=max_force, goal=goal)
-    )
-    code, d, elapsed = _plan_cli(path, tmp_path / "out", "--quiet")
+
+def _no_plan(tmp_path, text: str, *options: str) -> tuple[Path, dict]:
+    path = tmp_path / "scenario.yaml"
+    path.write_text(text)
+    code, d, elapsed = _plan_cli(path, tmp_path / "out", "--quiet", *options)
     assert code == 1
     assert d["status"] == "no_plan" and d["steps"] == []
-    assert d["failure"]["stage"] == "robot_contact"
-    assert words in d["failure"]["reason"]
     assert elapsed < 60.0  # the limit is 120 s
     assert d["attempts_total"] >= 1 and d["attempts"][-1]["ok"] is False
     assert main(["check", str(path), str(tmp_path / "out" / "plan.json")]) == 1
+    return path, d
+
+
+def test_max_force_too_small_to_push(tmp_path):
+    # sliding the box needs more than mu m g = 4.9 N of horizontal force; 2 fingers of 2 N
+    # cannot, and the start and goal share one contact state, so there is one contact path
+    _, d = _no_plan(tmp_path, BOX.format(name="push-weak", max_force=2.0))
+    assert d["failure"]["stage"] == "robot_contact"
+    assert "motion wrench of eq. (3) with finger forces <= 2 N" in d["failure"]["reason"]
+    assert d["stats"]["robot_contact"]["programs_solved"] > 0
+    # with 5 N per finger the push exists
+    code, ok, _ = _plan_cli(
+        _write(tmp_path / "strong.yaml", BOX.format(name="push", max_force=5.0)),
+        tmp_path / "strong",
+        "--quiet",
+    )
+    assert code == 0 and ok["status"] == "success"
+
+
+def test_finger_friction_too_low_to_lift(tmp_path):
+    # a grasp holds 0.5 kg only if 2 mu f_n >= m g: with mu = 0.1 and f_n <= 10 N it cannot,
+    # so no pose of the free state is stabilisable and the box never leaves the low table
+    _, d = _no_plan(tmp_path, LIFT.format(finger_friction=0.1), "--max-contact-paths", "20")
+    assert d["failure"]["stage"] == "robot_contact"
+    assert "no finger set is stabilisable" in d["failure"]["reason"]
+    assert "free" in d["failure"]["reason"]
+    # with the scenario's usual finger friction the same problem has a plan
+    path = _write(tmp_path / "grip.yaml", LIFT.format(finger_friction=0.8))
+    code, ok, _ = _plan_cli(path, tmp_path / "grip", "--quiet")
+    assert code == 0 and ok["status"] == "success"
+    assert main(["check", str(path), str(tmp_path / "grip" / "plan.json")]) == 0
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
 
 
 def test_timeout_is_recorded(tmp_path):

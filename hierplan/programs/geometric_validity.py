@@ -300,7 +300,8 @@ def build_geometric_validity_program(
                                              (<= 0 for an obstacle without a PC)
         and, by PC kind (u: unit edge direction, L: edge length, a: edge start):
           vertex-edge (v_i, e_j):    n_j . (p_i - a_j) = 0,   m <= u_j . (p_i - a_j) <= L_j - m
-          edge-vertex (e_i, v_j):    n_k . (q_j - p_i) = 0,   m <= u_i(theta) . (q_j - p_i) <= L_i - m
+          edge-vertex (e_i, v_j):    n_k . (q_j - p_i) = 0,
+                                     m <= u_i(theta) . (q_j - p_i) <= L_i - m
           edge-edge   (e_i, e_j):    n_j . (p_i - a_j) = 0,   u_j . (p_i - a_j) >= m,
                                      u_j . (p_{i+1} - a_j) <= L_j - m
           vertex-vertex (v_i, v_j):  p_i = q_j

@@ -280,9 +280,20 @@ def cmd_ocg(args: argparse.Namespace) -> int:
 
 
 def _opg_arguments(p: argparse.ArgumentParser) -> None:
-    from hierplan.viz.opg_figure import add_opg_arguments
-
-    add_opg_arguments(p)
+    p.add_argument("scenario", type=Path, metavar="SCENARIO", help="YAML file")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "--poses-per-state", type=int, default=None, metavar="N", help="default: the scenario's"
+    )
+    p.add_argument("--seed", type=int, default=None, metavar="N", help="default: the scenario's")
+    p.add_argument(
+        "--max-contact-paths",
+        type=int,
+        default=100,
+        metavar="N",
+        help="contact paths of the OCG to try, best first (default: 100)",
+    )
+    p.add_argument("--dpi", type=int, default=150, help="resolution (default: 150)")
 
 
 @command(

@@ -130,26 +130,6 @@ def opg_path_png(scenario: Scenario, result: ObjectPoseResult, dpi: int = 150) -
     return figure_png(opg_path_figure(scenario, result), dpi=dpi)
 
 
-def add_opg_arguments(p: argparse.ArgumentParser) -> None:
-    """The arguments of ``hierplan opg``."""
-    from pathlib import Path
-
-    p.add_argument("scenario", type=Path, metavar="SCENARIO", help="YAML file")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
-    p.add_argument(
-        "--poses-per-state", type=int, default=None, metavar="N", help="default: the scenario's"
-    )
-    p.add_argument("--seed", type=int, default=None, metavar="N", help="default: the scenario's")
-    p.add_argument(
-        "--max-contact-paths",
-        type=int,
-        default=100,
-        metavar="N",
-        help="contact paths of the OCG to try, shortest first (default: 100)",
-    )
-    p.add_argument("--dpi", type=int, default=150, help="resolution (default: 150)")
-
-
 def run_opg(args: argparse.Namespace) -> int:
     """``hierplan opg SCENARIO --out DIR [--poses-per-state N] [--seed N]``.
 

@@ -8,9 +8,13 @@ every pair of points of a discretised boundary (both fingers on the free faces),
 * ``tumble``: the box tipped about its right bottom corner (pivot sticking, 3 contacts).
 
 Run ``python benchmarks/bench_force_qp.py [--points 12] [--repeat 3]``. Prints microseconds per
-QP for each way of solving: a freshly built program, the cached solver, a bare ``Solve()`` of an
-unchanged program (the floor Drake sets) and Clarabel's own solve time; and checks that the
-cached and fresh answers agree.
+QP for each way of solving, all measured in the same run: a freshly built program, the cached
+solver (wall time of ``stabilize``/``move``, everything included), a bare Drake ``Solve()`` of
+an unchanged program of the same structure (the floor Drake's wrapper sets) and Clarabel's own
+solve time (solver-reported) on the cached solver's programs; then the ratios cached/Clarabel
+(the target is under 2) and Solve()/Clarabel (the floor). A last row times Drake's ``Solve()``
+on a one-variable QP beside Clarabel's own time for it: the fixed cost of the wrapper. Checks
+that the cached and fresh answers agree.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ import itertools
 import time
 
 import numpy as np
-from pydrake.solvers import ClarabelSolver
+from pydrake.solvers import ClarabelSolver, MathematicalProgram
 
 from hierplan.programs.force_feasibility import (
     ForceContact,
@@ -74,6 +78,31 @@ def fresh(contacts, d):
     return solve(build_motion_program(contacts, M, G, P_WCM, FMAX, d), diagnose=False)
 
 
+def _bare_solve(prog, count: int, repeat: int) -> tuple[float, float]:
+    """Best wall time per Drake ``Solve()`` of ``prog`` (unchanged), and Clarabel's own time."""
+    solver = ClarabelSolver()
+    best, own = np.inf, np.inf
+    for _ in range(repeat):
+        t_own = 0.0
+        t0 = time.perf_counter()
+        for _ in range(count):
+            t_own += solver.Solve(prog, None, None).get_solver_details().solve_time
+        best = min(best, (time.perf_counter() - t0) / count)
+        own = min(own, t_own / count)
+    return best, own
+
+
+def floor(repeat: int, count: int = 2000) -> dict[str, float]:
+    """Drake ``Solve()`` of ``min x^2 s.t. x >= 1`` beside Clarabel's own solve time."""
+    prog = MathematicalProgram()
+    x = prog.NewContinuousVariables(1, "x")
+    prog.AddQuadraticCost(2.0 * np.eye(1), np.zeros(1), x, is_convex=True)
+    prog.AddBoundingBoxConstraint(1.0, np.inf, x)
+    _bare_solve(prog, 100, 1)  # warm up
+    wall, own = _bare_solve(prog, count, repeat)
+    return {"solve_call_us": wall * 1e6, "clarabel_us": own * 1e6}
+
+
 def run(points: int, repeat: int) -> dict[str, dict[str, float]]:
     report = {}
     for name, cases in workloads(points).items():
@@ -100,15 +129,13 @@ def run(points: int, repeat: int) -> dict[str, dict[str, float]]:
                 if x.status != y.status or (x.feasible and np.max(np.abs(x.f_W - y.f_W)) > 1e-6):
                     raise SystemExit(f"{name}: cached and fresh answers differ")
             feasible = sum(x.feasible for x in b)
-        # The floor: Drake's Solve() on the last cached program, coefficients unchanged.
-        prog = next(iter(solver._cache.values())).prog
-        clarabel_solver = ClarabelSolver()
-        best_bare = np.inf
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            for _ in range(len(cases)):
-                clarabel_solver.Solve(prog, None, None)
-            best_bare = min(best_bare, (time.perf_counter() - t0) / len(cases))
+        # The floor: Drake's Solve() on a program of the same structure, coefficients unchanged.
+        c, d = cases[-1]
+        if d is None:
+            prog = build_stabilization_program(c, M, G, P_WCM, FMAX).prog
+        else:
+            prog = build_motion_program(c, M, G, P_WCM, FMAX, d).prog
+        best_bare, _ = _bare_solve(prog, len(cases), repeat)
         report[name] = {
             "qps": len(cases),
             "feasible": feasible,
@@ -128,14 +155,27 @@ def main(argv: list[str] | None = None) -> None:
     report = run(args.points, args.repeat)
     print(
         f"{'workload':10} {'QPs':>5} {'feas':>5} {'fresh us':>9} {'cached us':>10} "
-        f"{'Solve() us':>11} {'clarabel us':>12} {'cached/clarabel':>16}"
+        f"{'Solve() us':>11} {'clarabel us':>12} {'cached/clarabel':>16} {'Solve()/clarabel':>17}"
     )
     for name, r in report.items():
         print(
             f"{name:10} {r['qps']:5d} {r['feasible']:5d} {r['fresh_us']:9.1f} "
             f"{r['cached_us']:10.1f} {r['solve_call_us']:11.1f} {r['clarabel_us']:12.1f} "
-            f"{r['cached_us'] / r['clarabel_us']:16.2f}"
+            f"{r['cached_us'] / r['clarabel_us']:16.2f} "
+            f"{r['solve_call_us'] / r['clarabel_us']:17.2f}"
         )
+    qps = sum(r["qps"] for r in report.values())
+    cached = sum(r["cached_us"] * r["qps"] for r in report.values()) / qps
+    clar = sum(r["clarabel_us"] * r["qps"] for r in report.values()) / qps
+    print(
+        f"{'all':10} {qps:5d} {'':5} {'':9} {cached:10.1f} {'':11} {clar:12.1f} "
+        f"{cached / clar:16.2f}"
+    )
+    f = floor(args.repeat)
+    print(
+        f"{'tiny QP':10} {1:5d} {'':5} {'':9} {'':10} {f['solve_call_us']:11.1f} "
+        f"{f['clarabel_us']:12.1f} {'':16} {f['solve_call_us'] / f['clarabel_us']:17.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -18,8 +18,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from hierplan.contacts import detect_contact_state
+from hierplan.contacts import detect_contact_state, environment_contact_points
+from hierplan.geometry import transform_points
 from hierplan.motion import rotation_about, translation
+from hierplan.planners.object_pose import _contact_modes
 from hierplan.programs.force_feasibility import (
     CONE_TOL,
     EQUILIBRIUM_TOL,
@@ -34,6 +36,7 @@ from hierplan.programs.force_feasibility import (
     is_statically_stable,
     solve,
     static_stability,
+    stored_contact_modes,
 )
 from hierplan.scenario import load_scenario
 
@@ -400,6 +403,129 @@ def test_translation_contacts_slide_with_velocity(tumble):
         assert c.slide_sign == -1.0  # t = [-1, 0] for the table normal +y
 
 
+# ------------------------------------------------ contact modes stored by the object-pose stage
+
+
+def _tag(scenario, motion, state):
+    """Stores the object-pose stage's contact modes on ``motion``, as its path extraction does."""
+    cps, modes = _contact_modes(scenario, motion, state)
+    motion.extra.update(contact_points=cps, modes=modes, state_start=state)
+    return modes
+
+
+def _corner_pose(tumble):
+    """The box turned by -0.3 rad with its bottom-right vertex v1 on the block's top-left corner
+    (0.205, 0.04): one vertex-vertex PC, two point contacts at the corner with the block's top
+    (+y) and left (-x) face normals."""
+    theta = -0.3
+    R = np.array([[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
+    p = np.array([0.205, 0.04]) - R @ np.array([HALF_W, -0.1])
+    X = np.array([*p, theta])
+    state = detect_contact_state(tumble, X)
+    cps = environment_contact_points(tumble, X, state)
+    assert [pc.kind for pc in state] == ["vertex-vertex"] and len(cps) == 2
+    np.testing.assert_allclose([c.n_W for c in cps], [[0.0, 1.0], [-1.0, 0.0]], atol=1e-12)
+    return X, state, R
+
+
+@pytest.mark.parametrize(
+    "offset, modes, kept, slip",
+    [
+        # Along the block's top face: sliding there, leaving the left face.
+        ([0.02, 0.0, 0.0], ["sliding", "breaking"], "block:0", [1.0, 0.0]),
+        # Down the block's left face: leaving the top face.
+        ([0.0, -0.02, 0.0], ["breaking", "sliding"], "block:1", [0.0, -1.0]),
+    ],
+)
+def test_corner_vertex_leaving_one_face_is_breaking(tumble, offset, modes, kept, slip):
+    X, state, _ = _corner_pose(tumble)
+    motion = translation(X, X + np.array(offset))
+    # Motion.contact_mode alone sees the vertex moving into the face it leaves.
+    with pytest.raises(ValueError, match="penetrate"):
+        environment_force_contacts(tumble, X, state, motion)
+    assert _tag(tumble, motion, state) == modes
+    env = environment_force_contacts(tumble, X, state, motion)
+    assert [c.name for c in env] == [kept] and env[0].mode == "sliding"
+    np.testing.assert_allclose(env[0].slide_dir_W, slip, atol=1e-12)
+
+
+def test_push_along_block_top_with_corner_breaking(tumble):
+    # One finger low on the box's left face pushes it along the block's top face: the only
+    # force-carrying environment contact slides, its friction opposing the slip (+x).
+    X, state, R = _corner_pose(tumble)
+    motion = translation(X, X + np.array([0.02, 0.0, 0.0]))
+    _tag(tumble, motion, state)
+    env = environment_force_contacts(tumble, X, state, motion)
+    p_W = transform_points(X, np.array([[-HALF_W, -0.05]]))[0]
+    finger = finger_contact("finger0", p_W, R @ np.array([1.0, 0.0]), tumble.robot.friction)
+    contacts = [*env, finger]
+    d, fmax = motion.direction, tumble.robot.max_force
+    sol = solve(build_motion_program(contacts, M, G, X[:2], fmax, d))
+    assert sol.feasible, sol.reason
+    assert check_forces(contacts, sol.f_W, M, G, X[:2], fmax, d, sol.k) == []
+    f_block = sol.force("block:0")
+    assert f_block[1] > 0.0
+    assert f_block[0] == pytest.approx(-tumble.friction["block"] * f_block[1], abs=1e-7)
+
+
+def test_closing_slide_of_two_contacts_is_making(tumble):
+    # The box stands on the table 0.5 mm left of the block (within the contact tolerance, so
+    # the state has both PCs) and slides right to close the gap: the block's points are making
+    # and carry no force, the table's slide. A frictionless finger at the centre's height then
+    # needs exactly the hand solution of a pushed box: f = mu W + k_min, and the table's normal
+    # forces fn = (W -+ 0.1 mu W / 0.08) / 2 at the left and right corners.
+    X = np.array([0.205 - HALF_W - 0.0005, 0.1, 0.0])
+    state = detect_contact_state(tumble, X)
+    assert sorted(pc.obstacle for pc in state) == ["block", "table"]
+    motion = translation(X, X + np.array([0.0005, 0.0, 0.0]))
+    with pytest.raises(ValueError, match="penetrate"):
+        environment_force_contacts(tumble, X, state, motion)
+    assert _tag(tumble, motion, state) == ["making", "making", "sliding", "sliding"]
+    env = environment_force_contacts(tumble, X, state, motion)
+    assert [c.name for c in env] == ["table:0", "table:1"]
+    assert all(c.mode == "sliding" and c.slide_sign == -1.0 for c in env)
+    finger = finger_contact("finger0", [X[0] - HALF_W, X[1]], [1.0, 0.0], 0.0)
+    contacts = [*env, finger]
+    sol = solve(build_motion_program(contacts, M, G, X[:2], 20.0, motion.direction))
+    assert sol.feasible, sol.reason
+    mu, k_min = tumble.friction["table"], K_MIN_FRACTION * W
+    diff = 0.1 * mu * W / HALF_W
+    right, left = (W + diff) / 2, (W - diff) / 2
+    assert env[0].p_W[0] > env[1].p_W[0]  # table:0 is the right corner
+    np.testing.assert_allclose(
+        sol.f_W, [[-mu * right, right], [-mu * left, left], [mu * W + k_min, 0.0]], atol=1e-6
+    )
+
+
+def test_stored_modes_penetrating_other_state_and_malformed(tumble):
+    X0 = tumble.X_WO_start
+    state = detect_contact_state(tumble, X0)
+    cps = environment_contact_points(tumble, X0, state)
+    slide = translation(X0, X0 + np.array([0.05, 0.0, 0.0]))
+    # A stored penetrating mode makes the motion unrealisable, as contact_mode's None does.
+    slide.extra.update(contact_points=cps, modes=["sliding", "penetrating"], state_start=state)
+    with pytest.raises(ValueError, match=r"table:1 .* would penetrate table"):
+        environment_force_contacts(tumble, X0, state, slide)
+    # Modes stored for another start state do not apply: contact_mode decides.
+    other = translation(X0, X0 + np.array([0.05, 0.0, 0.0]))
+    other.extra.update(contact_points=cps, modes=["making", "making"], state_start=frozenset())
+    assert stored_contact_modes(other, state, cps) is None
+    assert [c.mode for c in environment_force_contacts(tumble, X0, state, other)] == [
+        "sliding",
+        "sliding",
+    ]
+    # Nor do modes stored for other points (the same state at another pose).
+    moved = environment_contact_points(tumble, X0 + np.array([0.01, 0.0, 0.0]), state)
+    assert stored_contact_modes(slide, state, moved) is None
+    bad = translation(X0, X0 + np.array([0.05, 0.0, 0.0]))
+    bad.extra.update(contact_points=cps, modes=["sliding"], state_start=state)
+    with pytest.raises(ValueError, match="2 contact points but 1 modes"):
+        environment_force_contacts(tumble, X0, state, bad)
+    bad.extra.update(modes=["sliding", "rolling"])
+    with pytest.raises(ValueError, match="unknown contact mode 'rolling'"):
+        environment_force_contacts(tumble, X0, state, bad)
+
+
 def test_malformed_input_raises():
     c = table_contacts(0.5)
     with pytest.raises(ValueError, match="unit"):
@@ -446,6 +572,55 @@ def test_cached_solver_matches_fresh_and_counts():
     assert solver.programs_solved == 40
     assert solver.cache_size == 2
     assert 0.0 < solver.clarabel_time_s < solver.total_time_s
+
+
+def test_cached_results_survive_reuse_of_their_program():
+    # Results decode their forces lazily; a later solve on the same cached program must not
+    # change an earlier result (the planner keeps results in dicts).
+    solver = ForceFeasibilitySolver()
+    d = [1.0, 0.0, 0.0]
+
+    def push(height):
+        finger = finger_contact("finger0", [-HALF_W, height], [1.0, 0.0], 0.0)
+        return [finger, *table_contacts(0.3, "sliding", [1.0, 0.0])]
+
+    a = solver.move(push(0.05), M, G, CM, 20.0, d)
+    b = solver.move(push(0.15), M, G, CM, 20.0, d)
+    assert solver.cache_size == 1 and a.feasible and b.feasible
+    ref = solve(build_motion_program(push(0.05), M, G, CM, 20.0, d), False)
+    np.testing.assert_allclose(a.f_W, ref.f_W, atol=1e-9)
+    assert a.k == pytest.approx(ref.k, abs=1e-9)
+    # The two pushes differ (the finger's height moves the table's normal forces).
+    assert np.max(np.abs(a.f_W - b.f_W)) > 1e-3
+    # Infeasible results carry NaN forces and no residuals (nothing was solved to check).
+    c = solver.stabilize([finger_contact("finger0", [0.0, 0.0], [0.0, 1.0], 0.5)], M, G, CM, 1.0)
+    assert c.status == "infeasible" and not c
+    assert np.all(np.isnan(c.f_W)) and math.isnan(c.cost)
+    assert math.isnan(c.equilibrium_residual)
+    assert "admit no forces" in c.reason
+
+
+def test_cached_solver_rejects_malformed_input():
+    solver = ForceFeasibilitySolver()
+    c = table_contacts(0.5)
+    assert solver.stabilize(c, M, G, CM, None).feasible  # memoised valid scalars
+    with pytest.raises(ValueError, match="mass"):
+        solver.stabilize(c, 0.0, G, CM, None)
+    with pytest.raises(ValueError, match="mass"):
+        solver.stabilize(c, math.nan, G, CM, None)
+    with pytest.raises(ValueError, match="unique"):
+        solver.stabilize([c[0], c[0]], M, G, CM, None)
+    with pytest.raises(TypeError, match="ForceContact"):
+        solver.stabilize([object()], M, G, CM, None)
+    with pytest.raises(ValueError, match="p_WCm"):
+        solver.stabilize(c, M, G, [0.0, math.inf], None)
+    with pytest.raises(ValueError, match="direction"):
+        solver.move(c, M, G, CM, None, [0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="direction"):
+        solver.move(c, M, G, CM, None, [1.0, 0.0])
+    with pytest.raises(ValueError, match="k_min"):
+        solver.move(c, M, 0.0, CM, None, [1.0, 0.0, 0.0])
+    assert solver.programs_solved == 1
 
 
 # --------------------------------------------------------------------- property tests
@@ -516,10 +691,13 @@ def _assert_sound(sol, contacts, mass, p_WCm, max_force, direction=None, k_min=0
 
 
 def _lp_feasible(contacts, mass, p_WCm, shrink: float, direction=None, k_min=0.0) -> bool:
-    """scipy/HiGHS feasibility of eqs. (1)-(2), or (3) with ``direction``, without force bounds;
-    every friction coefficient is shrunk by ``shrink``, every f_n and k - k_min kept above
-    ``shrink``, so a True answer is robustly feasible. Written from the paper's equations with
-    the contact-frame convention t = [-n_y, n_x]; sliding rows f_t = -s mu f_n."""
+    """scipy/HiGHS feasibility of eqs. (1)-(2), or (3) with ``direction``, without finger force
+    bounds; every friction coefficient is shrunk by ``shrink``, every f_n and k - k_min kept
+    above ``shrink``, every force component below ``1000 m g``, and the LP's answer must meet
+    its rows to 1e-9 (HiGHS accepts rows violated by up to 1e-7, and near-singular draws are
+    feasible only with forces of 1e8 N), so a True answer is robustly feasible. Written from
+    the paper's equations with the contact-frame convention t = [-n_y, n_x]; sliding rows
+    f_t = -s mu f_n."""
     n = len(contacts)
     nv = 2 * n + (direction is not None)
     A = np.zeros((3, nv))
@@ -546,19 +724,24 @@ def _lp_feasible(contacts, mass, p_WCm, shrink: float, direction=None, k_min=0.0
             row[2 * i] = -mu
             row[2 * i + 1] = sgn
             rows.append(row)
-    bounds = [(shrink, None) if j % 2 == 0 else (None, None) for j in range(2 * n)]
+    cap = 1e3 * mass * G
+    bounds = [(shrink, cap) if j % 2 == 0 else (-cap, cap) for j in range(2 * n)]
     if direction is not None:
-        bounds.append((k_min + shrink, None))
+        bounds.append((k_min + shrink, cap))
+    A_ub, A_eq = np.array(rows).reshape(-1, nv), np.array(A_eq)
     res = linprog(
         np.zeros(nv),
-        A_ub=np.array(rows).reshape(-1, nv),
+        A_ub=A_ub,
         b_ub=np.zeros(len(rows)),
-        A_eq=np.array(A_eq),
+        A_eq=A_eq,
         b_eq=b_eq,
         bounds=bounds,
         method="highs",
     )
-    return res.status == 0
+    if res.status != 0:
+        return False
+    exact = np.max(np.abs(A_eq @ res.x - b_eq)) <= 1e-9
+    return bool(exact and (not len(rows) or np.max(A_ub @ res.x) <= 1e-9))
 
 
 @PROPERTY_SETTINGS

@@ -21,13 +21,15 @@ Conventions (all vectors in the world frame W, gravity along -y):
 * Eq. (3)'s scale ``k`` is a decision variable bounded below by ``k_min > 0`` (default
   ``K_MIN_FRACTION * m g``): a strictly positive push along the direction, not a mere balance.
   The cost does not include ``k``; ``k`` is fixed by ``f`` through the equilibrium rows.
-* Breaking environment contacts are dropped by the caller (the builders take only sticking and
-  sliding contacts); :func:`environment_force_contacts` drops them given a
-  :class:`~hierplan.motion.Motion`.
+* Breaking and making environment contacts carry no force and are dropped by the caller (the
+  builders take only sticking and sliding contacts); :func:`environment_force_contacts` drops
+  them given a :class:`~hierplan.motion.Motion`, using the modes the object-pose stage stored on
+  the motion when it has them.
 
 :class:`ForceFeasibilitySolver` is the fast path for the many small QPs of the robot-contact
-stage: one cached program per contact pattern, updated in place. :func:`check_forces` is an
-independent numpy checker of a force set (no Drake).
+stage: one cached program per contact pattern, updated in place, and light results whose
+forces are decoded only when read. :func:`check_forces` is an independent numpy checker of a
+force set (no Drake).
 """
 
 from __future__ import annotations
@@ -35,8 +37,8 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
 from pydrake.solvers import (
@@ -47,7 +49,7 @@ from pydrake.solvers import (
 )
 
 if TYPE_CHECKING:
-    from hierplan.contacts import ContactState
+    from hierplan.contacts import ContactPoint, ContactState
     from hierplan.geometry import Pose
     from hierplan.motion import Motion
     from hierplan.scenario import Scenario
@@ -68,7 +70,12 @@ K_MIN_FRACTION = 1e-3
 NORMAL_UNIT_TOL = 1e-6
 """A contact normal or slide direction must have unit length within this (it is renormalised)."""
 
+STORED_POINT_TOL = 1e-9
+"""Largest distance (m) between a contact point stored on a motion and the one recomputed at the
+pose for the stored mode to apply to it."""
+
 _ROLES = ("equilibrium", "friction", "unilateral", "sliding", "finger_bound", "k_min")
+_INFEASIBLE = ("PrimalInfeasible", "AlmostPrimalInfeasible")
 
 
 # ---------------------------------------------------------------------------------- contacts
@@ -118,7 +125,7 @@ class ForceContact:
         if self.mode not in ("sticking", "sliding"):
             raise ValueError(
                 f"contact {self.name!r}: mode must be sticking or sliding, got {self.mode!r} "
-                "(breaking contacts are dropped before building a force program)"
+                "(breaking and making contacts are dropped before building a force program)"
             )
         n = n / norm
         object.__setattr__(self, "p_W", p)
@@ -136,9 +143,14 @@ class ForceContact:
             object.__setattr__(self, "slide_dir_W", np.sign(st) * self.t_W)
         elif self.slide_dir_W is not None:
             raise ValueError(f"contact {self.name!r}: slide_dir_W is only for sliding contacts")
-        # Plain floats for the program builders' fast path.
-        row = (float(p[0]), float(p[1]), float(n[0]), float(n[1]), self.mu, self.slide_sign)
-        object.__setattr__(self, "_row", row)
+        # Precomputed for the program builders' fast path: the pattern key, the friction data
+        # (mu, slide sign) and the wrench about the world origin of a unit normal and a unit
+        # tangential force, as the columns (n, t) of a 3 x 2 block: [n_x t_x; n_y t_y; p x n
+        # p x t] with p x t = p . n. About a centre c the torque row is p x v - c x v.
+        px, py, nx, ny = float(p[0]), float(p[1]), float(n[0]), float(n[1])
+        W0 = np.array([[nx, -ny], [ny, nx], [px * ny - py * nx, px * nx + py * ny]])
+        object.__setattr__(self, "_W0", W0)
+        object.__setattr__(self, "_fric", (self.mu, self.slide_sign))
         object.__setattr__(self, "_key", (self.kind == "finger", self.mode))
 
     @property
@@ -159,36 +171,87 @@ def finger_contact(name: str, p_W: np.ndarray, n_W: np.ndarray, mu: float) -> Fo
     return ForceContact(name, p_W, n_W, mu, "finger", "sticking")
 
 
+_STORED_MODES = ("sticking", "sliding", "breaking", "making", "penetrating")
+
+
+def stored_contact_modes(
+    motion: Motion, state: ContactState, cps: Sequence[ContactPoint]
+) -> list[str] | None:
+    """The object-pose stage's modes of ``cps`` during ``motion``, or ``None`` if it has none.
+
+    The object-pose planner stores, per motion, ``motion.extra["contact_points"]`` (the
+    environment contact points at the motion's start), ``["modes"]`` (one per point:
+    ``sticking``, ``sliding``, ``breaking``, ``making`` or ``penetrating``) and
+    ``["state_start"]``. They apply to ``cps`` (the points of ``state`` at the pose of the force
+    program) when the motion starts in ``state`` and the stored points are the same points:
+    same obstacle and principal contact, positions within :data:`STORED_POINT_TOL`.
+
+    Raises:
+        ValueError: if the stored points and modes do not pair up or a mode is unknown.
+    """
+    extra = motion.extra
+    stored, modes = extra.get("contact_points"), extra.get("modes")
+    if stored is None or modes is None:
+        return None
+    if len(stored) != len(modes):
+        raise ValueError(f"motion.extra holds {len(stored)} contact points but {len(modes)} modes")
+    bad = [m for m in modes if m not in _STORED_MODES]
+    if bad:
+        raise ValueError(
+            f"unknown contact mode {bad[0]!r} in motion.extra (one of {_STORED_MODES})"
+        )
+    if extra.get("state_start", state) != state or len(stored) != len(cps):
+        return None
+    for a, b in zip(stored, cps, strict=True):
+        d = np.asarray(a.p_W, dtype=float) - b.p_W
+        if a.obstacle != b.obstacle or a.pc != b.pc or not math.hypot(*d) <= STORED_POINT_TOL:
+            return None
+    return list(modes)
+
+
 def environment_force_contacts(
     scenario: Scenario, X_WO: Pose, state: ContactState, motion: Motion | None = None
 ) -> list[ForceContact]:
     """The environment's point contacts through ``state`` at ``X_WO`` as force contacts.
 
     Names are ``<obstacle>:<i>`` with ``i`` counting that obstacle's points. Without a motion
-    every contact sticks. With a motion, each contact's mode comes from
-    :meth:`Motion.contact_mode`: breaking contacts are dropped, sliding ones get the point's
-    velocity as ``slide_dir_W``.
+    every contact sticks. With a motion, each contact's mode is the one the object-pose stage
+    stored on it (:func:`stored_contact_modes`) when it has one for these points, else
+    :meth:`Motion.contact_mode`'s. ``breaking`` contacts (opening, or a vertex at an obstacle
+    corner leaving one face along the other) and ``making`` ones (within the contact tolerance
+    but apart and closing) carry no force and are dropped; ``sliding`` ones get the point's
+    velocity :meth:`Motion.point_velocity` as ``slide_dir_W``, so their friction opposes the
+    slip.
 
     Raises:
-        ValueError: if a contact would penetrate its obstacle during ``motion`` (such a motion is
-            not a valid object-pose edge).
+        ValueError: if a contact would penetrate its obstacle during ``motion`` (stored as
+            ``penetrating``, or no stored mode and :meth:`Motion.contact_mode` finds none):
+            such a motion is not a valid object-pose edge. Also for malformed stored modes.
     """
     from hierplan.contacts import environment_contact_points
 
+    cps = environment_contact_points(scenario, X_WO, state)
+    modes: list[str | None] | None = None
+    if motion is not None:
+        modes = stored_contact_modes(motion, state, cps)
+        if modes is None:
+            modes = [motion.contact_mode(cp) for cp in cps]
     out: list[ForceContact] = []
     count: dict[str, int] = {}
-    for cp in environment_contact_points(scenario, X_WO, state):
+    for k, cp in enumerate(cps):
         i = count.get(cp.obstacle, 0)
         count[cp.obstacle] = i + 1
         name = f"{cp.obstacle}:{i}"
         mu = scenario.friction[cp.obstacle]
-        if motion is None:
+        if modes is None:
             out.append(ForceContact(name, cp.p_W, cp.n_W, mu))
             continue
-        mode = motion.contact_mode(cp)
-        if mode is None:
-            raise ValueError(f"contact {name} at {cp.p_W} would penetrate {cp.obstacle}")
-        if mode == "breaking":
+        mode = modes[k]
+        if mode is None or mode == "penetrating":
+            raise ValueError(
+                f"contact {name} at {np.round(cp.p_W, 6).tolist()} would penetrate {cp.obstacle}"
+            )
+        if mode in ("breaking", "making"):
             continue
         slide = motion.point_velocity(cp.p_W) if mode == "sliding" else None
         out.append(ForceContact(name, cp.p_W, cp.n_W, mu, "environment", mode, slide))
@@ -198,9 +261,11 @@ def environment_force_contacts(
 # ---------------------------------------------------------------------------------- solutions
 
 
-@dataclass(frozen=True, eq=False)
 class ForceSolution:
-    """The decoded answer of a force program; truthy when feasible.
+    """The decoded answer of a force program; truthy when feasible. Read-only by convention.
+
+    Built cheaply after every solve: it keeps the solver's raw vector and the contacts, and
+    decodes the forces, the cost and the reason text only when they are read.
 
     Attributes:
         feasible: the solver found forces and they pass the residual checks below.
@@ -208,35 +273,125 @@ class ForceSolution:
             ``numerical_failure`` (the solver stopped without an answer, or its answer failed
             the residual checks).
         reason: why it is not feasible (empty when feasible).
-        names: contact names, in the program's order.
+        contacts: the contacts, in the program's order.
+        names: their names.
         f_C: (n, 2) forces ``(f_n, f_t)`` in the contact frames (NaN when not feasible).
         f_W: (n, 2) world-frame forces on the object (NaN when not feasible).
-        k: eq. (3)'s scale for a motion program; ``None`` for a stabilisation program.
-        cost: ``f^T f``.
+        k: eq. (3)'s scale for a motion program (NaN when not feasible); ``None`` for a
+            stabilisation program.
+        cost: ``f^T f`` (NaN when not feasible).
         equilibrium_residual: largest component of the wrench residual (N and N m).
         friction_violation: worst violation of ``f_n >= 0``, the friction cones and the sliding
             equalities (N).
         bound_violation: worst violation of ``|f_W| <= max_force`` and ``k >= k_min``.
         solver_status: Clarabel's own status (``Solved``, ``PrimalInfeasible``, ...).
         solve_time_s: Clarabel's own solve time.
+
+    The three residuals are computed only when the solver reports a solution; they are NaN
+    otherwise (an infeasible or failed solve has no forces to check).
     """
 
-    feasible: bool
-    status: SolutionStatus
-    reason: str
-    names: tuple[str, ...]
-    f_C: np.ndarray
-    f_W: np.ndarray
-    k: float | None
-    cost: float
-    equilibrium_residual: float
-    friction_violation: float
-    bound_violation: float
-    solver_status: str
-    solve_time_s: float
+    __slots__ = (
+        "feasible",
+        "status",
+        "solver_status",
+        "solve_time_s",
+        "equilibrium_residual",
+        "friction_violation",
+        "bound_violation",
+        "contacts",
+        "_x",
+        "_motion",
+        "_note",
+        "_f_W",
+    )
+
+    def __init__(
+        self,
+        feasible: bool,
+        status: SolutionStatus,
+        contacts: tuple[ForceContact, ...],
+        x: np.ndarray,
+        motion: bool,
+        residuals: tuple[float, float, float],
+        solver_status: str,
+        solve_time_s: float,
+        note: str = "",
+    ) -> None:
+        self.feasible = feasible
+        self.status = status
+        self.contacts = contacts
+        self._x = x
+        self._motion = motion
+        self.equilibrium_residual, self.friction_violation, self.bound_violation = residuals
+        self.solver_status = solver_status
+        self.solve_time_s = solve_time_s
+        self._note = note
+        self._f_W = None
 
     def __bool__(self) -> bool:
         return self.feasible
+
+    def __repr__(self) -> str:
+        return (
+            f"ForceSolution(status={self.status!r}, names={self.names!r}, k={self.k!r}, "
+            f"cost={self.cost:.6g}, solver_status={self.solver_status!r}, reason={self.reason!r})"
+        )
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.contacts)
+
+    @property
+    def reason(self) -> str:
+        """Why it is not feasible, with any diagnosis appended; empty when feasible."""
+        if self.feasible:
+            return ""
+        s = self.solver_status
+        if self.status == "infeasible":
+            text = f"the constraints admit no forces (Clarabel: {s})"
+        elif math.isnan(self.equilibrium_residual):
+            text = f"Clarabel stopped without a solution: {s}"
+        else:
+            text = (
+                f"Clarabel returned {s} but the forces miss the tolerances: equilibrium "
+                f"{self.equilibrium_residual:.3g} (tol {EQUILIBRIUM_TOL:g}), friction "
+                f"{self.friction_violation:.3g}, bounds {self.bound_violation:.3g} "
+                f"(tol {CONE_TOL:g})"
+            )
+        return f"{text}; {self._note}" if self._note else text
+
+    @property
+    def f_C(self) -> np.ndarray:
+        n = len(self.contacts)
+        if not self.feasible:
+            return np.full((n, 2), np.nan)
+        return self._x[: 2 * n].reshape(n, 2).copy()
+
+    @property
+    def f_W(self) -> np.ndarray:
+        if self._f_W is None:
+            n = len(self.contacts)
+            if not self.feasible:
+                return np.full((n, 2), np.nan)
+            f = self._x[: 2 * n].reshape(n, 2)
+            N = np.array([c.n_W for c in self.contacts]).reshape(n, 2)
+            T = np.stack([-N[:, 1], N[:, 0]], axis=1)
+            self._f_W = f[:, :1] * N + f[:, 1:] * T
+        return self._f_W.copy()
+
+    @property
+    def k(self) -> float | None:
+        if not self._motion:
+            return None
+        return float(self._x[2 * len(self.contacts)]) if self.feasible else math.nan
+
+    @property
+    def cost(self) -> float:
+        if not self.feasible:
+            return math.nan
+        f = self._x[: 2 * len(self.contacts)]
+        return float(f @ f)
 
     def force(self, name: str) -> np.ndarray:
         """World force of the contact called ``name``; ``KeyError`` if there is none."""
@@ -245,12 +400,20 @@ class ForceSolution:
         except ValueError:
             raise KeyError(name) from None
 
+    def with_note(self, note: str) -> ForceSolution:
+        """A copy whose :attr:`reason` ends with ``note`` (e.g. a diagnosis)."""
+        res = (self.equilibrium_residual, self.friction_violation, self.bound_violation)
+        joined = f"{self._note}; {note}" if self._note else note
+        return ForceSolution(
+            self.feasible, self.status, self.contacts, self._x, self._motion, res,
+            self.solver_status, self.solve_time_s, joined,
+        )  # fmt: skip
+
 
 # ---------------------------------------------------------------------------------- programs
 
 
-@dataclass(frozen=True)
-class _Pattern:
+class _Pattern(NamedTuple):
     """What fixes a program's structure: per contact (is finger, friction mode), and flags.
 
     A friction mode of ``unlimited`` (no friction row) exists only in relaxed programs built to
@@ -263,48 +426,215 @@ class _Pattern:
     k_bounded: bool = True
 
 
+_UNSET = object()
+_NAN3 = (math.nan, math.nan, math.nan)
+_EMPTY = np.zeros(0)
+_LORENTZ_A = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+
+
 class _Layout:
-    """Index arrays and preallocated coefficient matrices of one program pattern.
+    """One built program of a pattern, with its index arrays, preallocated coefficient matrices
+    and binding evaluators, so that new data costs a few array writes and one
+    ``UpdateCoefficients`` per binding whose data changed.
 
     ``B`` stacks, over the decision vector ``x = (f, k)``: the equilibrium rows (3), the sliding
-    rows, the friction rows and the ``-f_n <= 0`` rows; ``B x - b`` is zero on the first two
-    groups and non-positive on the last two at a solution. ``E`` (equilibrium and sliding) and
-    ``A_le`` (friction and unilateral, over ``f``) are views of it, rewritten in place by
-    :func:`_set_data` and copied into the bindings.
+    rows, the friction rows and the ``-f_n <= 0`` rows. ``B x - b`` is zero on the first two
+    groups and non-positive on the last two at a solution; ``b`` is zero except ``b[1] = m g``.
+    The equilibrium block ``B[:3]`` is rewritten for every problem; the friction and sliding
+    blocks only when the friction coefficients or slip signs change.
     """
 
-    def __init__(self, pattern: _Pattern) -> None:
+    def __init__(self, pattern: _Pattern, names: Sequence[str]) -> None:
+        self.pattern = pattern
         n = len(pattern.contacts)
         modes = [m for _, m in pattern.contacts]
         self.n = n
+        self.motion = pattern.motion
+        self.k_bounded = pattern.motion and pattern.k_bounded
+        self.bounded = pattern.bounded
         self.nv = 2 * n + int(pattern.motion)
         self.stick = np.array([i for i, m in enumerate(modes) if m == "sticking"], dtype=int)
         self.slide = np.array([i for i, m in enumerate(modes) if m == "sliding"], dtype=int)
         self.fingers = np.array([i for i, (fg, _) in enumerate(pattern.contacts) if fg], int)
-        self.finger_list = [int(i) for i in self.fingers]
+        self.stick_list = self.stick.tolist()
+        self.slide_list = self.slide.tolist()
+        self.finger_list = self.fingers.tolist()
         ns, nk = len(self.slide), len(self.stick)
-        self.ns = ns
+        self.ns, self.nk, self.ns3 = ns, nk, 3 + ns
         self.B = np.zeros((3 + ns + 2 * nk + n, self.nv))
         self.b = np.zeros(3 + ns + 2 * nk + n)
-        self.E = self.B[: 3 + ns]
-        self.e = self.b[: 3 + ns]
-        self.A_le = self.B[3 + ns :, : 2 * n]
+        self.E = self.B[:3]
+        self.e = self.b[:3]
+        self.E2n = self.B[:3, : 2 * n]
+        self.kcol = self.B[:3, 2 * n] if pattern.motion else None
+        self.S = self.B[3 : 3 + ns, : 2 * n]
+        self.A = self.B[3 + ns : 3 + ns + 2 * nk, : 2 * n]
         rows = np.arange(ns)
-        self.E[3 + rows, 2 * self.slide + 1] = 1.0
-        self.slide_at = (3 + rows, 2 * self.slide)
+        self.S[rows, 2 * self.slide + 1] = 1.0
+        self.slide_at = (rows, 2 * self.slide)
         j = np.arange(nk)
-        self.A_le[2 * j, 2 * self.stick + 1] = 1.0
-        self.A_le[2 * j + 1, 2 * self.stick + 1] = -1.0
+        self.A[2 * j, 2 * self.stick + 1] = 1.0
+        self.A[2 * j + 1, 2 * self.stick + 1] = -1.0
         self.fric_at = (np.concatenate([2 * j, 2 * j + 1]), np.tile(2 * self.stick, 2))
-        self.A_le[2 * nk + np.arange(n), 2 * np.arange(n)] = -1.0
+        self.B[3 + ns + 2 * nk + np.arange(n), 2 * np.arange(n)] = -1.0
         self.fric_lb = np.full(2 * nk, -np.inf)
         self.fric_ub = np.zeros(2 * nk)
-        self.stick_list = [int(i) for i in self.stick]
-        self.slide_list = [int(i) for i in self.slide]
+        self.W = np.zeros((3, 2 * n))
+        self.Tc = np.eye(3)  # [1 0 0; 0 1 0; c_y -c_x 1] maps origin wrenches to ones about c
         self.mu_stick: tuple[float, ...] | None = None
         self.mu_slide: tuple[float, ...] | None = None
-        self.N = np.zeros((n, 2))
-        self.T = np.zeros((n, 2))
+        self.max_force: object = _UNSET
+        self.k_min: object = _UNSET
+        self.mg = 0.0
+        self._build_program(names)
+
+    def _build_program(self, names: Sequence[str]) -> None:
+        pattern, n = self.pattern, self.n
+        prog = MathematicalProgram()
+        # One vector, so that the decision-variable order is (f_n_0, f_t_0, f_n_1, ..., k).
+        fv = prog.NewContinuousVariables(2 * n, "f")
+        f = fv.reshape(n, 2)
+        k = prog.NewContinuousVariables(1, "k")[0] if pattern.motion else None
+        xv = np.append(fv, k) if pattern.motion else fv
+        bindings: dict[str, list[Binding]] = {r: [] for r in _ROLES}
+        cost = None
+        if n:
+            cost = prog.AddQuadraticCost(2.0 * np.eye(2 * n), np.zeros(2 * n), fv, is_convex=True)
+            cost.evaluator().set_description("min f^T f")
+        if self.nv:
+            b = prog.AddLinearEqualityConstraint(np.ones((3, self.nv)), np.zeros(3), xv)
+            b.evaluator().set_description(
+                "equilibrium: net wrench + gravity = k d (fx, fy, torque)"
+            )
+            bindings["equilibrium"].append(b)
+        if n:
+            b = prog.AddBoundingBoxConstraint(0.0, np.inf, f[:, 0])
+            b.evaluator().set_description("unilateral: f_n >= 0 at " + ",".join(names))
+            bindings["unilateral"].append(b)
+        if self.nk:
+            b = prog.AddLinearConstraint(
+                np.ones((2 * self.nk, 2 * n)), self.fric_lb, self.fric_ub, fv
+            )
+            b.evaluator().set_description(
+                "friction: +-f_t - mu f_n <= 0 at " + ",".join(names[i] for i in self.stick_list)
+            )
+            bindings["friction"].append(b)
+        if self.ns:
+            b = prog.AddLinearEqualityConstraint(np.ones((self.ns, 2 * n)), np.zeros(self.ns), fv)
+            b.evaluator().set_description(
+                "sliding: f_t + s mu f_n = 0 at " + ",".join(names[i] for i in self.slide_list)
+            )
+            bindings["sliding"].append(b)
+        if pattern.bounded:
+            for i in self.finger_list:
+                b = prog.AddLorentzConeConstraint(_LORENTZ_A, np.array([1.0, 0.0, 0.0]), f[i])
+                b.evaluator().set_description(f"finger_bound: |f| <= max_force at {names[i]}")
+                bindings["finger_bound"].append(b)
+        if self.k_bounded:
+            b = prog.AddBoundingBoxConstraint(0.0, np.inf, k)
+            b.evaluator().set_description("k_min: k >= k_min")
+            bindings["k_min"].append(b)
+        self.prog, self.f, self.k, self.bindings, self.cost = prog, f, k, bindings, cost
+        self.eq_eval = bindings["equilibrium"][0].evaluator() if self.nv else None
+        self.fric_eval = bindings["friction"][0].evaluator() if self.nk else None
+        self.slide_eval = bindings["sliding"][0].evaluator() if self.ns else None
+        self.cone_evals = [b.evaluator() for b in bindings["finger_bound"]]
+        self.k_eval = bindings["k_min"][0].evaluator() if self.k_bounded else None
+
+    def set_data(
+        self,
+        contacts: Sequence[ForceContact],
+        mg: float,
+        cx: float,
+        cy: float,
+        max_force: float | None,
+        d: tuple[float, float, float] | None,
+        k_min: float | None,
+    ) -> None:
+        """Writes one problem's data into the bindings (contacts of this layout's pattern)."""
+        n = self.n
+        if n:
+            # Column 2i of E is the wrench about c of a unit normal force at contact i, column
+            # 2i + 1 of a unit tangential force: Tc @ (the contacts' origin wrench blocks).
+            np.concatenate([c._W0 for c in contacts], axis=1, out=self.W)
+            Tc = self.Tc
+            Tc[2, 0] = cy
+            Tc[2, 1] = -cx
+            np.matmul(Tc, self.W, out=self.E2n)
+        if d is not None:
+            self.kcol[:] = (-d[0], -d[1], -d[2])
+        self.b[1] = self.mg = mg
+        if self.nv:
+            self.eq_eval.UpdateCoefficients(self.E, self.e)
+        if self.nk:
+            m = tuple([contacts[i]._fric[0] for i in self.stick_list])
+            if m != self.mu_stick:
+                self.A[self.fric_at] = -np.array(m + m)
+                self.fric_eval.UpdateCoefficients(self.A, self.fric_lb, self.fric_ub)
+                self.mu_stick = m
+        if self.ns:
+            m = tuple([contacts[i]._fric[0] * contacts[i]._fric[1] for i in self.slide_list])
+            if m != self.mu_slide:
+                self.S[self.slide_at] = m
+                self.slide_eval.UpdateCoefficients(self.S, self.b[3 : self.ns3])
+                self.mu_slide = m
+        if self.bounded and max_force != self.max_force:
+            cone_b = np.array([max_force, 0.0, 0.0])
+            for ev in self.cone_evals:
+                ev.UpdateCoefficients(_LORENTZ_A, cone_b)
+            self.max_force = max_force
+        if self.k_bounded and k_min != self.k_min:
+            self.k_eval.set_bounds([k_min], [np.inf])
+            self.k_min = k_min
+
+    def residuals(self, x: np.ndarray) -> tuple[float, float, float]:
+        """The ``(equilibrium, friction, bound)`` residuals of ``x`` for the current data."""
+        xl = x.tolist()
+        if not math.isfinite(sum(xl)):
+            return math.inf, math.inf, math.inf
+        v = (self.B @ x).tolist()
+        eq = max(abs(v[0]), abs(v[1] - self.mg), abs(v[2]))
+        ns3 = self.ns3
+        fric = max(0.0, max(v[ns3:])) if self.n else 0.0
+        if self.ns:
+            fric = max(fric, max(map(abs, v[3:ns3])))
+        bound = 0.0
+        if self.bounded:
+            top = max([math.hypot(xl[2 * i], xl[2 * i + 1]) for i in self.finger_list])
+            bound = max(top - self.max_force, 0.0)
+        if self.k_bounded:
+            bound = max(bound, self.k_min - xl[2 * self.n])
+        return eq, fric, bound
+
+    def finish(
+        self, result: MathematicalProgramResult, contacts: tuple[ForceContact, ...]
+    ) -> ForceSolution:
+        """The light :class:`ForceSolution` of ``result`` (a solve of :attr:`prog`)."""
+        details = result.get_solver_details()
+        status = details.status
+        x = result.get_x_val()
+        if result.is_success() or status == "AlmostSolved":
+            r = self.residuals(x)
+            ok = r[0] <= EQUILIBRIUM_TOL and r[1] <= CONE_TOL and r[2] <= CONE_TOL
+            kind: SolutionStatus = "feasible" if ok else "numerical_failure"
+            return ForceSolution(ok, kind, contacts, x, self.motion, r, status, details.solve_time)
+        kind = "infeasible" if status in _INFEASIBLE else "numerical_failure"
+        return ForceSolution(
+            False, kind, contacts, x, self.motion, _NAN3, status, details.solve_time
+        )
+
+    def solve(self, contacts: tuple[ForceContact, ...]) -> ForceSolution:
+        """Solves the program as its data stands (Drake's ``ClarabelSolver``)."""
+        if not self.nv:
+            # No contact and no k: only gravity, which nothing balances (Clarabel cannot take
+            # an empty program).
+            ok = not self.mg > 0.0
+            kind: SolutionStatus = "feasible" if ok else "infeasible"
+            status = "Solved" if ok else "PrimalInfeasible"
+            return ForceSolution(
+                ok, kind, contacts, _EMPTY, False, (self.mg, 0.0, 0.0), status, 0.0
+            )
+        return self.finish(_SOLVER.Solve(self.prog, None, None), contacts)
 
 
 @dataclass(eq=False)
@@ -322,7 +652,9 @@ class ForceProgram:
             ``friction[3]`` and so on.
         cost: the ``f^T f`` cost binding.
         contacts: the contacts, in variable order.
+        names: their names.
         mass, gravity, p_WCm, max_force, direction, k_min: the data the program encodes.
+        pattern: the structure (contact kinds and modes, motion, bounds).
     """
 
     prog: MathematicalProgram
@@ -331,15 +663,15 @@ class ForceProgram:
     bindings: dict[str, list[Binding]]
     cost: Binding | None
     contacts: tuple[ForceContact, ...]
+    names: tuple[str, ...]
     mass: float
     gravity: float
     p_WCm: np.ndarray
     max_force: float | None
     direction: np.ndarray | None
     k_min: float | None
-    pattern: _Pattern = field(repr=False)
-    _layout: _Layout = field(repr=False, default=None)
-    names: tuple[str, ...] = ()
+    pattern: _Pattern
+    _layout: _Layout
 
     @property
     def num_contacts(self) -> int:
@@ -347,23 +679,7 @@ class ForceProgram:
 
     def residuals(self, x: np.ndarray) -> tuple[float, float, float]:
         """The ``(equilibrium, friction, bound)`` residuals of ``x``, as in ForceSolution."""
-        L = self._layout
-        v = (L.B @ x - L.b).tolist()
-        if not math.isfinite(sum(v) + sum(x.tolist())):
-            return math.inf, math.inf, math.inf
-        eq = max(abs(v[0]), abs(v[1]), abs(v[2]))
-        fric = max(v[3 + L.ns :], default=0.0)
-        if L.ns:
-            fric = max(fric, max(abs(r) for r in v[3 : 3 + L.ns]))
-        fric = max(fric, 0.0)
-        bound = 0.0
-        if self.pattern.bounded:
-            xs = x.tolist()
-            top = max(math.hypot(xs[2 * i], xs[2 * i + 1]) for i in L.finger_list)
-            bound = max(top - self.max_force, 0.0)
-        if self.pattern.motion and self.pattern.k_bounded:
-            bound = max(bound, self.k_min - float(x[2 * L.n]))
-        return eq, fric, bound
+        return self._layout.residuals(np.asarray(x, dtype=float))
 
     def decode(self, result: MathematicalProgramResult) -> ForceSolution:
         """The :class:`ForceSolution` of a result of solving :attr:`prog`.
@@ -372,203 +688,76 @@ class ForceProgram:
         decoded forces meet ``EQUILIBRIUM_TOL`` and ``CONE_TOL``; infeasible iff Clarabel reports
         (almost) primal infeasibility; otherwise a numerical failure.
         """
-        details = result.get_solver_details()
-        status, solve_time = details.status, details.solve_time
-        return self._decode(result.get_x_val(), result.is_success(), status, solve_time)
-
-    def _decode(
-        self, x: np.ndarray, success: bool, solver_status: str, solve_time: float
-    ) -> ForceSolution:
-        L = self._layout
-        n = L.n
-        names = self.names
-        eq, fric, bound = self.residuals(x)
-        accurate = eq <= EQUILIBRIUM_TOL and fric <= CONE_TOL and bound <= CONE_TOL
-        almost = solver_status == "AlmostSolved"
-        if (success or almost) and accurate and math.isfinite(eq + fric + bound):
-            f_C = x[: 2 * n].reshape(n, 2)
-            f_W = f_C[:, :1] * L.N + f_C[:, 1:] * L.T
-            k = float(x[2 * n]) if self.pattern.motion else None
-            cost = float(x[: 2 * n] @ x[: 2 * n])
-            return ForceSolution(
-                True, "feasible", "", names, f_C, f_W, k, cost, eq, fric, bound,
-                solver_status, solve_time,
-            )  # fmt: skip
-        if solver_status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
-            status: SolutionStatus = "infeasible"
-            reason = f"the constraints admit no forces (Clarabel: {solver_status})"
-        elif success or almost:
-            status = "numerical_failure"
-            reason = (
-                f"Clarabel returned {solver_status} but the forces miss the tolerances: "
-                f"equilibrium {eq:.3g} (tol {EQUILIBRIUM_TOL:g}), friction {fric:.3g}, "
-                f"bounds {bound:.3g} (tol {CONE_TOL:g})"
-            )
-        else:
-            status = "numerical_failure"
-            reason = f"Clarabel stopped without a solution: {solver_status}"
-        nan = np.full((n, 2), np.nan)
-        k_nan = math.nan if self.pattern.motion else None
-        return ForceSolution(
-            False, status, reason, names, nan, nan.copy(), k_nan, math.nan, eq, fric, bound,
-            solver_status, solve_time,
-        )  # fmt: skip
+        return self._layout.finish(result, self.contacts)
 
 
-def _validate(
-    contacts: Sequence[ForceContact],
+def _handle(
+    L: _Layout,
+    contacts: tuple[ForceContact, ...],
     mass: float,
     gravity: float,
-    p_WCm: np.ndarray,
+    c: tuple[float, float],
     max_force: float | None,
-    direction: np.ndarray | None,
+    d: tuple[float, float, float] | None,
     k_min: float | None,
-) -> tuple[np.ndarray, np.ndarray | None, float | None, _Pattern]:
-    """Checks the input; returns ``p_WCm`` and ``direction`` as arrays, ``k_min`` and the
-    program pattern."""
-    if not all(isinstance(c, ForceContact) for c in contacts):
-        raise TypeError("contacts must be ForceContact instances")
-    if len({c.name for c in contacts}) != len(contacts):
+) -> ForceProgram:
+    return ForceProgram(
+        L.prog, L.f, L.k, L.bindings, L.cost, contacts, tuple(x.name for x in contacts),
+        float(mass), float(gravity), np.array(c), max_force, None if d is None else np.array(d),
+        k_min, L.pattern, L,
+    )  # fmt: skip
+
+
+def _pattern_keys(contacts: Sequence[ForceContact]) -> tuple[tuple[bool, str], ...]:
+    """Per contact (is finger, mode); checks the contacts' type and the names' uniqueness."""
+    try:
+        keys = tuple([c._key for c in contacts])
+    except AttributeError:
+        raise TypeError("contacts must be ForceContact instances") from None
+    if len({c.name for c in contacts}) != len(keys):
         raise ValueError(f"contact names must be unique, got {[c.name for c in contacts]}")
+    return keys
+
+
+def _check_scalars(
+    mass: float, gravity: float, max_force: float | None, motion: bool, k_min: float | None
+) -> float | None:
+    """Checks the scalar data; returns ``k_min`` (its default for a motion, else ``None``)."""
     if not (math.isfinite(mass) and mass > 0.0):
         raise ValueError(f"mass must be finite and > 0, got {mass!r}")
     if not (math.isfinite(gravity) and gravity >= 0.0):
         raise ValueError(f"gravity must be finite and >= 0 (it acts along -y), got {gravity!r}")
-    c = np.asarray(p_WCm, dtype=float)
-    if c.shape != (2,) or not math.isfinite(c[0] + c[1]):
-        raise ValueError(f"p_WCm must be 2 finite numbers, got {p_WCm!r}")
     if max_force is not None and not (max_force > 0.0):
         raise ValueError(f"max_force must be > 0 or None (unbounded), got {max_force!r}")
-    d = None
-    if direction is not None:
-        d = np.asarray(direction, dtype=float).reshape(-1)
-        if d.shape != (3,) or not np.all(np.isfinite(d)) or not np.any(d != 0.0):
-            raise ValueError(f"direction must be a non-zero [dx, dy, dtheta], got {direction!r}")
-        if k_min is None:
-            k_min = K_MIN_FRACTION * mass * gravity
-        if not (math.isfinite(k_min) and k_min > 0.0):
-            raise ValueError(
-                f"k_min must be finite and > 0, got {k_min!r} (pass it if gravity is 0)"
-            )
-    keys = tuple(x._key for x in contacts)
-    bounded = max_force is not None and any(fg for fg, _ in keys)
-    return c, d, k_min, _Pattern(keys, d is not None, bounded)
+    if not motion:
+        return None
+    if k_min is None:
+        k_min = K_MIN_FRACTION * mass * gravity
+    if not (math.isfinite(k_min) and k_min > 0.0):
+        raise ValueError(f"k_min must be finite and > 0, got {k_min!r} (pass it if gravity is 0)")
+    return float(k_min)
 
 
-def _structure(pattern: _Pattern, names: Sequence[str]) -> ForceProgram:
-    """A program with the pattern's structure; coefficients are set by :func:`_set_data`."""
-    L = _Layout(pattern)
-    n = L.n
-    prog = MathematicalProgram()
-    # One vector, so that the decision-variable order is (f_n_0, f_t_0, f_n_1, ...).
-    fv = prog.NewContinuousVariables(2 * n, "f")
-    f = fv.reshape(n, 2)
-    k = prog.NewContinuousVariables(1, "k")[0] if pattern.motion else None
-    xv = np.append(fv, k) if pattern.motion else fv
-    bindings: dict[str, list[Binding]] = {r: [] for r in _ROLES}
-    cost = None
-    if n:
-        cost = prog.AddQuadraticCost(2.0 * np.eye(2 * n), np.zeros(2 * n), fv, is_convex=True)
-        cost.evaluator().set_description("min f^T f")
-    if L.nv:
-        b = prog.AddLinearEqualityConstraint(np.ones((3, L.nv)), np.zeros(3), xv)
-        b.evaluator().set_description("equilibrium: net wrench + gravity = k d (fx, fy, torque)")
-        bindings["equilibrium"].append(b)
-    if n:
-        b = prog.AddBoundingBoxConstraint(0.0, np.inf, f[:, 0])
-        b.evaluator().set_description("unilateral: f_n >= 0 at " + ",".join(names))
-        bindings["unilateral"].append(b)
-    if len(L.stick):
-        rows = 2 * len(L.stick)
-        b = prog.AddLinearConstraint(np.ones((rows, 2 * n)), L.fric_lb, L.fric_ub, fv)
-        b.evaluator().set_description(
-            "friction: +-f_t - mu f_n <= 0 at " + ",".join(names[i] for i in L.stick)
-        )
-        bindings["friction"].append(b)
-    if len(L.slide):
-        ns = len(L.slide)
-        b = prog.AddLinearEqualityConstraint(np.ones((ns, 2 * n)), np.zeros(ns), fv)
-        b.evaluator().set_description(
-            "sliding: f_t + s mu f_n = 0 at " + ",".join(names[i] for i in L.slide)
-        )
-        bindings["sliding"].append(b)
-    if pattern.bounded:
-        for i in L.fingers:
-            b = prog.AddLorentzConeConstraint(_LORENTZ_A, np.array([1.0, 0.0, 0.0]), f[i])
-            b.evaluator().set_description(f"finger_bound: |f| <= max_force at {names[i]}")
-            bindings["finger_bound"].append(b)
-    if pattern.motion and pattern.k_bounded:
-        b = prog.AddBoundingBoxConstraint(0.0, np.inf, k)
-        b.evaluator().set_description("k_min: k >= k_min")
-        bindings["k_min"].append(b)
-    return ForceProgram(
-        prog, f, k, bindings, cost, (), 0.0, 0.0, np.zeros(2), None, None, None, pattern, L
-    )
+def _check_point(p_WCm: np.ndarray) -> tuple[float, float]:
+    try:
+        cx, cy = np.asarray(p_WCm, dtype=float).reshape(-1).tolist()
+    except (TypeError, ValueError):
+        raise ValueError(f"p_WCm must be 2 finite numbers, got {p_WCm!r}") from None
+    if not math.isfinite(cx + cy):
+        raise ValueError(f"p_WCm must be 2 finite numbers, got {p_WCm!r}")
+    return cx, cy
 
 
-_LORENTZ_A = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-_PERP = np.array([-1.0, 1.0])  # [n_y, n_x] * _PERP = t
-
-
-def _set_data(
-    h: ForceProgram,
-    contacts: Sequence[ForceContact],
-    mass: float,
-    gravity: float,
-    p_WCm: np.ndarray,
-    max_force: float | None,
-    direction: np.ndarray | None,
-    k_min: float | None,
-) -> None:
-    """Writes the problem data into the coefficients of ``h``'s bindings (same pattern).
-
-    Coefficients that did not change since the last call (friction, bounds) are not rewritten.
-    """
-    L = h._layout
-    n = L.n
-    rows = [c._row for c in contacts]
-    if n:
-        D = np.array(rows)
-        N = D[:, 2:4]
-        L.N = N
-        L.T = N[:, ::-1] * _PERP
-        R = D[:, :2] - p_WCm
-        # Column 2i of E is the wrench of a unit normal force at contact i, column 2i+1 of a unit
-        # tangential force (t = [-n_y, n_x]); r x n = r_x n_y - r_y n_x and r x t = r . n.
-        E = L.E
-        E[:2, 0 : 2 * n : 2] = N.T
-        E[:2, 1 : 2 * n : 2] = L.T.T
-        E[2, 0 : 2 * n : 2] = R[:, 0] * N[:, 1] - R[:, 1] * N[:, 0]
-        E[2, 1 : 2 * n : 2] = (R * N).sum(axis=1)
-    if h.pattern.motion:
-        L.E[:3, 2 * n] = -direction
-    L.e[1] = mass * gravity
-    if L.nv:
-        h.bindings["equilibrium"][0].evaluator().UpdateCoefficients(L.E[:3], L.e[:3])
-    if len(L.stick):
-        m = tuple(rows[i][4] for i in L.stick_list)
-        if m != L.mu_stick:
-            L.A_le[L.fric_at] = -np.array(m + m)
-            h.bindings["friction"][0].evaluator().UpdateCoefficients(
-                L.A_le[: 2 * len(L.stick)], L.fric_lb, L.fric_ub
-            )
-            L.mu_stick = m
-    if len(L.slide):
-        m = tuple(rows[i][4] * rows[i][5] for i in L.slide_list)
-        if m != L.mu_slide:
-            L.E[L.slide_at] = m
-            h.bindings["sliding"][0].evaluator().UpdateCoefficients(L.E[3:, : 2 * n], L.e[3:])
-            L.mu_slide = m
-    if h.pattern.bounded and max_force != h.max_force:
-        b = np.array([max_force, 0.0, 0.0])
-        for bnd in h.bindings["finger_bound"]:
-            bnd.evaluator().UpdateCoefficients(_LORENTZ_A, b)
-    if h.bindings["k_min"] and k_min != h.k_min:
-        h.bindings["k_min"][0].evaluator().set_bounds([k_min], [np.inf])
-    h.contacts = tuple(contacts)
-    h.names = tuple(c.name for c in contacts)
-    h.mass, h.gravity, h.p_WCm = mass, gravity, p_WCm
-    h.max_force, h.direction, h.k_min = max_force, direction, k_min
+def _check_direction(direction: np.ndarray) -> tuple[float, float, float]:
+    try:
+        dx, dy, dt = np.asarray(direction, dtype=float).reshape(-1).tolist()
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"direction must be a non-zero [dx, dy, dtheta], got {direction!r}"
+        ) from None
+    if not math.isfinite(dx + dy + dt) or not (dx or dy or dt):
+        raise ValueError(f"direction must be a non-zero [dx, dy, dtheta], got {direction!r}")
+    return dx, dy, dt
 
 
 def _build(
@@ -581,11 +770,17 @@ def _build(
     k_min: float | None,
     pattern: _Pattern | None = None,
 ) -> ForceProgram:
-    c, d, k_min, default = _validate(contacts, mass, gravity, p_WCm, max_force, direction, k_min)
-    pattern = pattern or default
-    h = _structure(pattern, [x.name for x in contacts])
-    _set_data(h, contacts, float(mass), float(gravity), c, max_force, d, k_min)
-    return h
+    keys = _pattern_keys(contacts)
+    motion = direction is not None
+    k_min = _check_scalars(mass, gravity, max_force, motion, k_min)
+    c = _check_point(p_WCm)
+    d = _check_direction(direction) if motion else None
+    if pattern is None:
+        pattern = _Pattern(keys, motion, max_force is not None and any(fg for fg, _ in keys))
+    cs = tuple(contacts)
+    L = _Layout(pattern, [x.name for x in cs])
+    L.set_data(cs, float(mass) * float(gravity), c[0], c[1], max_force, d, k_min)
+    return _handle(L, cs, mass, gravity, c, max_force, d, k_min)
 
 
 def build_stabilization_program(
@@ -609,7 +804,7 @@ def build_stabilization_program(
               |f_C_i| <= max_force                           (finger_bound, fingers, Lorentz cone)
 
     Args:
-        contacts: the point contacts (fingers and environment; no breaking ones).
+        contacts: the point contacts (fingers and environment; no breaking or making ones).
         mass: kg (> 0).
         gravity: m/s^2 along -y (>= 0).
         p_WCm: centre of mass, world.
@@ -641,9 +836,9 @@ def build_motion_program(
               k >= k_min                                     (k_min; k is a variable)
               f_n_i >= 0, friction / sliding rows, finger bounds as in eqs. (1)-(2)
 
-    Breaking environment contacts must be left out of ``contacts`` by the caller; sliding ones
-    carry ``mode="sliding"`` and their slip direction, and get the sliding equality in place of
-    the friction cone, so the tangential force on the object opposes the slip.
+    Breaking and making environment contacts must be left out of ``contacts`` by the caller;
+    sliding ones carry ``mode="sliding"`` and their slip direction, and get the sliding equality
+    in place of the friction cone, so the tangential force on the object opposes the slip.
 
     Args:
         contacts: sticking and sliding point contacts.
@@ -654,6 +849,8 @@ def build_motion_program(
     Raises:
         ValueError, TypeError: for malformed input.
     """
+    if direction is None:
+        raise ValueError("direction must be a non-zero [dx, dy, dtheta], got None")
     return _build(contacts, mass, gravity, p_WCm, max_force, direction, k_min)
 
 
@@ -663,14 +860,7 @@ _SOLVER = ClarabelSolver()
 
 
 def _solve_raw(h: ForceProgram) -> ForceSolution:
-    if h.prog.num_vars() == 0:
-        # No contact and no k: only gravity, which nothing balances (Clarabel cannot take an
-        # empty program).
-        return h._decode(
-            np.zeros(0), False, "PrimalInfeasible" if h.mass * h.gravity > 0 else "Solved", 0.0
-        )
-    result = _SOLVER.Solve(h.prog, None, None)
-    return h.decode(result)
+    return h._layout.solve(h.contacts)
 
 
 def solve(handle: ForceProgram, diagnose: bool = True) -> ForceSolution:
@@ -684,14 +874,8 @@ def solve(handle: ForceProgram, diagnose: bool = True) -> ForceSolution:
     """
     sol = _solve_raw(handle)
     if sol.status == "infeasible" and diagnose:
-        sol = _with_reason(sol, diagnose_infeasibility(handle))
+        sol = sol.with_note(diagnose_infeasibility(handle))
     return sol
-
-
-def _with_reason(sol: ForceSolution, reason: str) -> ForceSolution:
-    from dataclasses import replace
-
-    return replace(sol, reason=f"{sol.reason}; {reason}")
 
 
 def _relaxed(h: ForceProgram, what: str, index: int | None = None) -> ForceProgram:
@@ -769,8 +953,10 @@ class ForceFeasibilitySolver:
 
     The pattern is the sequence of (finger or not, sticking or sliding) over the contacts, plus
     whether it is a motion program and whether fingers are bounded. A cached program has its
-    binding coefficients overwritten (``UpdateCoefficients``) before each solve; answers equal
-    those of a freshly built program.
+    binding coefficients overwritten (one ``UpdateCoefficients`` per binding whose data
+    changed) before each solve with Drake's :class:`ClarabelSolver`; answers equal those of a
+    freshly built program. Results are light :class:`ForceSolution` objects (forces decoded
+    when read); the residual checks run only on answers the solver reports solved.
 
     Attributes:
         programs_solved: number of programs solved.
@@ -784,7 +970,8 @@ class ForceFeasibilitySolver:
         self.programs_solved = 0
         self.clarabel_time_s = 0.0
         self.total_time_s = 0.0
-        self._cache: dict[_Pattern, ForceProgram] = {}
+        self._cache: dict[tuple, _Layout] = {}
+        self._scalars: dict[tuple, float | None] = {}
 
     @property
     def cache_size(self) -> int:
@@ -817,23 +1004,45 @@ class ForceFeasibilitySolver:
         k_min: float | None = None,
     ) -> ForceSolution:
         """As ``solve(build_motion_program(...))``, on a cached program."""
+        if direction is None:
+            raise ValueError("direction must be a non-zero [dx, dy, dtheta], got None")
         return self._run(contacts, mass, gravity, p_WCm, max_force, direction, k_min)
+
+    def _layout(
+        self, keys: tuple, motion: bool, bounded: bool, contacts: Sequence[ForceContact]
+    ) -> _Layout:
+        ck = (keys, motion, bounded)
+        L = self._cache.get(ck)
+        if L is None:
+            pattern = _Pattern(keys, motion, bounded and any(fg for fg, _ in keys))
+            L = _Layout(pattern, [x.name for x in contacts])
+            self._cache[ck] = L
+        return L
 
     def _run(self, contacts, mass, gravity, p_WCm, max_force, direction, k_min) -> ForceSolution:
         t0 = time.perf_counter()
-        c, d, k_min, pattern = _validate(
-            contacts, mass, gravity, p_WCm, max_force, direction, k_min
-        )
-        h = self._cache.get(pattern)
-        if h is None:
-            h = _structure(pattern, [x.name for x in contacts])
-            self._cache[pattern] = h
-        _set_data(h, contacts, float(mass), float(gravity), c, max_force, d, k_min)
-        sol = _solve_raw(h)
+        keys = _pattern_keys(contacts)
+        motion = direction is not None
+        memo = (mass, gravity, max_force, motion, k_min)
+        km = self._scalars.get(memo, _UNSET)
+        if km is _UNSET:
+            km = _check_scalars(mass, gravity, max_force, motion, k_min)
+            if len(self._scalars) > 64:
+                self._scalars.clear()
+            self._scalars[memo] = km
+        cx, cy = _check_point(p_WCm)
+        d = _check_direction(direction) if motion else None
+        L = self._cache.get((keys, motion, max_force is not None))
+        if L is None:
+            L = self._layout(keys, motion, max_force is not None, contacts)
+        cs = tuple(contacts)
+        L.set_data(cs, mass * gravity, cx, cy, max_force, d, km)
+        sol = L.solve(cs)
         self.programs_solved += 1
         self.clarabel_time_s += sol.solve_time_s
-        if sol.status == "infeasible" and self.diagnose:
-            sol = _with_reason(sol, diagnose_infeasibility(h))
+        if self.diagnose and sol.status == "infeasible":
+            h = _handle(L, cs, mass, gravity, (cx, cy), max_force, d, km)
+            sol = sol.with_note(diagnose_infeasibility(h))
         self.total_time_s += time.perf_counter() - t0
         return sol
 

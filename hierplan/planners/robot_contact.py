@@ -568,35 +568,16 @@ def _motion_environment(
 ) -> tuple[list[ForceContact] | None, str]:
     """The environment contacts that carry force during ``motion``, with their modes.
 
-    When the motion carries the object-pose stage's ``contact_points`` and ``modes`` for the
-    pose's state (``motion.extra``), those modes are used: ``breaking`` and ``making`` points (a
-    point within the contact tolerance but apart and approaching) carry no force; a
-    ``penetrating`` one makes the motion unrealisable. Otherwise each mode comes from
-    :meth:`Motion.contact_mode` via
-    :func:`~hierplan.programs.force_feasibility.environment_force_contacts`.
+    :func:`~hierplan.programs.force_feasibility.environment_force_contacts` with the
+    object-pose stage's modes when the motion carries them (``motion.extra``): ``breaking`` and
+    ``making`` points carry no force; otherwise each mode comes from
+    :meth:`Motion.contact_mode`. A penetrating point (stored so, or without a stored mode and
+    moving into its obstacle) makes the motion unrealisable: ``(None, reason)``.
     """
-    cps = motion.extra.get("contact_points")
-    modes = motion.extra.get("modes")
-    same_state = motion.extra.get("state_start", pd.state) == pd.state
-    if cps is None or modes is None or not same_state or len(cps) != len(modes):
-        try:
-            return environment_force_contacts(scenario, pd.X, pd.state, motion), ""
-        except ValueError as exc:
-            return None, str(exc)
-    out: list[ForceContact] = []
-    count: dict[str, int] = {}
-    for cp, mode in zip(cps, modes, strict=True):
-        i = count.get(cp.obstacle, 0)
-        count[cp.obstacle] = i + 1
-        name = f"{cp.obstacle}:{i}"
-        if mode in ("breaking", "making"):
-            continue
-        if mode not in ("sticking", "sliding"):
-            return None, f"contact {name} at {np.round(cp.p_W, 6).tolist()} is {mode}"
-        slide = motion.point_velocity(cp.p_W) if mode == "sliding" else None
-        mu = scenario.friction[cp.obstacle]
-        out.append(ForceContact(name, cp.p_W, cp.n_W, mu, "environment", mode, slide))
-    return out, ""
+    try:
+        return environment_force_contacts(scenario, pd.X, pd.state, motion), ""
+    except ValueError as exc:
+        return None, str(exc)
 
 
 def _transfer_solve(ctx: _Context, tr: _Transfer, pd: _PoseData, fs: FingerSet) -> ForceSolution:

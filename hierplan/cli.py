@@ -261,6 +261,13 @@ def _ocg_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="ignore the scenario's seeds and search for seeds automatically",
     )
+    p.add_argument(
+        "--search",
+        choices=("robust", "bfs"),
+        default="robust",
+        help="rank contact paths by transitions, penalties and transition witnesses (robust, "
+        "default) or by fewest transitions as in the paper (bfs)",
+    )
     p.add_argument("--dpi", type=int, default=150, help="resolution (default: 150)")
 
 

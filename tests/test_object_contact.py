@@ -29,6 +29,7 @@ from hierplan.planners.object_contact import (
     Piece,
     StateValidity,
     automatic_seeds,
+    best_first_paths,
     free_intervals,
     pair_candidate_poses,
     penetration_depths,
@@ -136,13 +137,18 @@ def test_prehensile_flag_keeps_the_free_state_out_of_tumble_only(runs):
         assert FREE in runs[("shelf", user)].path  # the grasp between shelf and table
 
 
-def test_tumble_path_goes_over_the_block(runs):
+def test_tumble_path_goes_over_the_block(runs, tumble):
     for user in (True, False):
         path = runs[("tumble", user)].path
         assert FREE not in path
         # States with the block only: the box is lifted over it.
         assert any(s and all(z.obstacle == "block" for z in s) for s in path)
-        assert len(path) == 7
+        # The robust path: tip onto the right corner, lean on the block, lie on it, lean on its
+        # far corner, lie down -- 9 states, none with a vertex-vertex contact.
+        assert len(path) == 9
+        assert not any(z.kind == "vertex-vertex" for s in path for z in s)
+    bfs = plan_object_contacts(tumble, search="bfs")
+    assert len(bfs.path) == 7 and bfs.search == "bfs" and bfs.transitions is None
 
 
 def test_pieces_stop_the_shortcut_over_the_far_end_of_the_table(runs, tumble):
@@ -160,17 +166,119 @@ def test_pieces_stop_the_shortcut_over_the_far_end_of_the_table(runs, tumble):
     assert piece_contains(right, Piece(corner_far_right, (None,)), tumble, free)
 
 
-def test_paths_come_shortest_first_and_each_is_a_chain(runs, tumble):
+def test_paths_come_best_first_and_each_is_a_chain(runs, tumble):
     r = runs[("tumble", True)]
     poly, polys = tumble.object.polygon, tumble.obstacle_polygons
-    first = list(itertools.islice(r.paths(), 25))
+    pieces = list(itertools.islice(r.piece_paths(), 25))
+    first = [[q.state for q in p] for p in pieces]
     assert first[0] == r.path
     assert len({tuple(p) for p in first}) == len(first) == 25
-    assert [len(p) for p in first] == sorted(len(p) for p in first)
+    costs = [sum(r.edge_cost(a, b) for a, b in itertools.pairwise(p)) for p in pieces]
+    assert costs[0] == pytest.approx(r.path_cost)
+    assert costs == sorted(costs)
     for p in first:
         assert p[0] == r.start_state and p[-1] == r.goal_state
         for a, b in itertools.pairwise(p):
             assert state_contains(a, b, poly, polys) or state_contains(b, a, poly, polys)
+    # The paper's BFS: fewest transitions first.
+    bfs = plan_object_contacts(tumble, search="bfs")
+    lengths = [len(p) for p in itertools.islice(bfs.paths(), 25)]
+    assert lengths == sorted(lengths) and lengths[0] == len(bfs.path)
+
+
+def test_paths_avoid_what_the_caller_bans_as_it_goes(runs):
+    r = runs[("tumble", True)]
+    banned: set = set()
+    pairs: set = set()
+    it = r.paths(banned, pairs)
+    first = next(it)
+    banned.add(tuple(first[:3]))  # e.g. an object-pose graph stuck after state 2
+    pairs.add(frozenset(first[4:6]))
+    rest = list(itertools.islice(it, 20))
+    assert len(rest) == 20 and first not in rest
+    for p in rest:
+        assert tuple(p[:3]) != tuple(first[:3])
+        assert frozenset(first[4:6]) not in {frozenset(e) for e in itertools.pairwise(p)}
+
+
+def _states_along(scenario, world, conn, spacing=5e-4):
+    """Contact states and penetration depths along a connection, every ``spacing`` of travel."""
+    R = float(np.max(np.hypot(*scenario.object.polygon.vertices.T)))
+    out = []
+    for prim in conn.primitives:
+        X0, X1 = np.asarray(prim.X0), np.asarray(prim.X1)
+        travel = float(np.hypot(*(X1[:2] - X0[:2]))) + R * abs(X1[2] - X0[2])
+        if prim.type == "rotation":  # every vertex stays within |X0 - pivot| + R of the pivot
+            travel = abs(X1[2] - X0[2]) * (float(np.hypot(*(X0[:2] - prim.pivot_W))) + R)
+        n = max(2, math.ceil(travel / spacing) + 1)
+        for X in prim.poses(np.linspace(0.0, 1.0, n)):
+            out.append((detect_contact_state(scenario, X), world.penetration_depth(X)))
+    return out
+
+
+@pytest.mark.parametrize("name", ["tumble", "shelf"])
+def test_robust_path_transitions_are_witnessed_motions(runs, scenarios, name):
+    r, sc = runs[(name, True)], scenarios[name]
+    world = CollisionWorld.from_scenario(sc)
+    assert r.search == "robust" and len(r.path_transitions) == len(r.path) - 1
+    for k, conn in enumerate(r.path_transitions):
+        assert conn is not None, f"edge {k} has no witness"
+        a, b = r.path[k], r.path[k + 1]
+        assert realizes(sc, world, a, conn.primitives[0].X0)
+        assert realizes(sc, world, b, conn.primitives[-1].X1)
+        # re-checked independently: one switch from state a to state b, no penetration
+        along = _states_along(sc, world, conn)
+        states = [s for s, _ in along]
+        assert max(d for _, d in along) <= 1e-5
+        switches = [i for i in range(1, len(states)) if states[i] != states[i - 1]]
+        assert len(switches) == 1 and states[0] == a and states[-1] == b
+
+
+def test_fewest_transitions_use_transitions_no_motion_realises(runs, tumble):
+    r = runs[("tumble", True)]
+    bfs = plan_object_contacts(tumble, search="bfs")
+    edges = list(itertools.pairwise(bfs.path_pieces))
+    missing = [(p.state, q.state) for p, q in edges if r.transitions.find(p, q) is None]
+    # From the corner of table and block straight to the box's side on the block's corner:
+    # the table contact must break and the block contact shrink at once, which no single
+    # primitive does.
+    assert (CORNER, S(pc("block", "e1", "v3"))) in missing
+    # The robust path is the cheapest under its costs, so no dearer than the BFS path there.
+    assert r.path_cost <= sum(r.edge_cost(p, q) for p, q in edges)
+    assert r.path_cost < len(bfs.path) - 1 + 10.0
+
+
+def test_best_first_paths_on_a_toy_graph():
+    G = nx.Graph([("s", "a"), ("a", "g"), ("s", "b"), ("b", "c"), ("c", "g"), ("b", "g")])
+    G.add_edge("s", "c")
+    true = {frozenset(e): 1.0 for e in G.edges}
+    true[frozenset(("a", "g"))] = 5.0  # dearer than it looks
+    true[frozenset(("b", "g"))] = math.inf  # no such edge after all
+    called: list[frozenset] = []
+
+    def cost(u, v):
+        called.append(frozenset((u, v)))
+        return true[frozenset((u, v))]
+
+    got = list(best_first_paths(G, "s", "g", lambda u, v: 1.0, cost, order=str))
+    expected = sorted(
+        (sum(true[frozenset(e)] for e in itertools.pairwise(p)), p)
+        for p in nx.all_simple_paths(G, "s", "g")
+        if frozenset(("b", "g")) not in {frozenset(e) for e in itertools.pairwise(p)}
+    )
+    assert [c for _, c in got] == [c for c, _ in expected]  # every finite path, cheapest first
+    assert sorted(map(tuple, (p for p, _ in got))) == sorted(tuple(p) for _, p in expected)
+    assert got[0] == (["s", "c", "g"], 2.0)
+    # lazily: the first path needs the true cost of few edges, each at most once per push
+    first = best_first_paths(G, "s", "g", lambda u, v: 1.0, cost, order=str)
+    called.clear()
+    next(first)
+    assert set(called) < set(true)
+    banned = best_first_paths(
+        G, "s", "g", lambda u, v: 1.0, cost, banned=lambda p: p[:2] == ("s", "c"), order=str
+    )
+    assert all(p[:2] != ["s", "c"] for p, _ in banned)
+    assert list(best_first_paths(G, "s", "x", lambda u, v: 1.0)) == []
 
 
 def test_equal_seeds_give_equal_graphs(tumble):
@@ -333,7 +441,7 @@ def test_ocg_command_writes_the_graph_and_the_figure(tmp_path, capsys, tumble):
     out = tmp_path / "out"
     assert main(["ocg", str(MODELS / "tumble.yaml"), "--out", str(out), "--dpi", "60"]) == 0
     text = capsys.readouterr().out
-    assert "tumble: found" in text and "path: 7 states" in text
+    assert "tumble: found" in text and "path: 9 states" in text
     doc = json.loads((out / "ocg.json").read_text())
     assert doc["status"] == "found" and doc["seed_source"] == "user" and doc["user_seeds"]
     states = {s["id"]: s for s in doc["states"]}

@@ -25,9 +25,12 @@ from hierplan.planners.object_pose import (
     OPGStatus,
     Primitive,
     StateOracle,
+    Transitions,
     family_pose,
+    motion_key,
     pc_gaps,
     plan_object_poses,
+    primitive_key,
 )
 from hierplan.programs.geometric_validity import ValidityChecker, sample_pc_pose
 from hierplan.scenario import Obstacle, Scenario
@@ -233,6 +236,46 @@ def test_next_path_and_resample(results, tumble: Scenario) -> None:  # noqa: ANN
     other = first.resample(7)
     assert other.seed == 7 and other.status is OPGStatus.FOUND
     check_pose_path(tumble, other, TUMBLE_PATH)
+
+
+def test_next_path_avoids_the_edges_through_a_motion(results, tumble: Scenario) -> None:  # noqa: ANN001
+    res = results("tumble", 5, 1)
+    m = res.motions[len(res.motions) // 2]
+    keys = {motion_key(m)}
+    through = res.edges_through(keys)
+    on_path = set(zip(res.graph_path[:-1], res.graph_path[1:], strict=True))
+    assert through and set(through) & on_path  # the path's edge that carries the motion
+    for u, v in through:
+        assert any(primitive_key(p) in keys for p in res.graph.edges[u, v]["connection"].primitives)
+    nxt = res.next_path(through)
+    assert nxt, nxt.reason
+    assert keys.isdisjoint(motion_key(x) for x in nxt.motions)
+    assert not set(through) & set(zip(nxt.graph_path[:-1], nxt.graph_path[1:], strict=True))
+    check_pose_path(tumble, nxt, TUMBLE_PATH)
+    # avoiding every edge out of the start leaves no path
+    start = res.graph_path[0]
+    assert not res.next_path([(start, v) for v in res.graph.successors(start)])
+
+
+def test_transition_witness_between_two_states(tumble: Scenario) -> None:
+    corner = S(pc("table", "e0", "e2"), pc("block", "e1", "e3"))
+    X = np.array([0.125, 0.1, 0.0])  # pushed into the corner of table and block
+    world = CollisionWorld.from_scenario(tumble)
+    tr = Transitions(tumble, MotionChecker(tumble, world))
+    up = S(pc("block", "e1", "e3"))  # lifted along the block's face
+    conn = tr.witness(corner, up, [X], [])
+    assert conn is not None and [p.type for p in conn.primitives] == ["translation"]
+    assert np.allclose(conn.primitives[0].X0, X)
+    assert detect_contact_state(tumble, conn.primitives[-1].X1) == up
+    back = tr.witness(up, corner, [], [X])  # the same motion, from the less-constrained side
+    assert back is not None and np.allclose(back.primitives[-1].X1, X)
+    # Breaking the table contact and shrinking the block contact to its corner at once: no
+    # single primitive does both, from the corner pose or from a pose on the corner.
+    on_corner = S(pc("block", "e1", "v3"))
+    rng = np.random.default_rng(0)
+    Ys = ValidityChecker(tumble, world).sample_poses(on_corner, 5, rng)
+    assert len(Ys) == 5 and all(detect_contact_state(tumble, Y) == on_corner for Y in Ys)
+    assert tr.witness(corner, on_corner, [X], Ys) is None
 
 
 def test_shelf_direct_to_free(shelf: Scenario) -> None:

@@ -15,15 +15,9 @@ from pathlib import Path
 import pytest
 
 from hierplan.cli import main
-from hierplan.contacts import PrincipalContact
-from hierplan.geometry import Feature
 from hierplan.plan import read_plan, strip_timings
 from hierplan.plan_cli import TerminalProgress
-from hierplan.planners.hierarchical import (
-    ProgressEvent,
-    contact_paths,
-    plan,
-)
+from hierplan.planners.hierarchical import ProgressEvent, plan
 from hierplan.scenario import load_scenario
 from hierplan.validate_plan import validate_plan
 
@@ -249,24 +243,40 @@ def test_progress_events_and_terminal_lines():
     assert "robot_contact" in lines[-1] and " ok " in lines[-1]
 
 
-def _state(*pcs: tuple[str, str, str]) -> frozenset:
-    return frozenset(PrincipalContact(o, Feature.parse(a), Feature.parse(b)) for o, a, b in pcs)
+def test_tumble_follows_a_realisable_contact_path_without_backtracking(tumble_run):
+    _, _, d, _ = tumble_run
+    st = d["stats"]
+    # The robust ranking of contact paths puts one whose every transition has a witness first
+    # (the paper's tip, lean, lie on the block, lie down: 9 states); before it, the fewest
+    # transitions (7 states) made the planner try ~80 contact paths.
+    assert st["object_contact"]["path_nodes"] == 9
+    assert st["object_pose"]["attempts"] == 1 and st["backtracks"] <= 2
+    stages = [a["stage"] for a in d["attempts"]]
+    assert stages[:2] == ["object_contact", "object_pose"] and stages[-1] == "robot_contact"
 
 
-def test_contact_paths_by_length_with_pruning():
-    import networkx as nx
+def test_shelf_skips_pose_paths_through_a_motion_no_fingers_realise(shelf_run):
+    _, _, d, _ = shelf_run
+    st = d["stats"]
+    # The first contact path grasps the box straight out of its slot: the robot-contact stage
+    # finds no finger set for that lift, once; the resampled pose graphs lift the box from the
+    # same corner pose the same way, so their pose paths are skipped without another run.
+    first = [a for a in d["attempts"] if a["contact_path"] == 0]
+    rc = [a for a in first if a["stage"] == "robot_contact"]
+    assert len(rc) == 1 and not rc[0]["ok"]
+    assert "no finger set is stabilisable at both poses" in rc[0]["reason"]
+    assert st["robot_contact"]["pose_paths_skipped"] >= 1
+    assert len([a for a in first if a["stage"] == "object_pose"]) == 3  # the graph, 2 resamples
+    assert d["attempts"][-1]["ok"] and d["attempts"][-1]["contact_path"] == 1
 
-    s, a, b, c, g = (_state(("t", f"v{i}", "e0")) for i in range(5))
-    G = nx.Graph([(s, a), (a, g), (s, b), (b, c), (c, g), (b, g), (s, c)])
-    paths = list(contact_paths(G, s, g))
-    lengths = [len(p) for p in paths]
-    assert lengths == sorted(lengths) and lengths[0] == 3
-    assert all(p[0] == s and p[-1] == g and len(set(p)) == len(p) for p in paths)
-    assert len(paths) == len({tuple(p) for p in paths}) == 5  # every simple path once
-    first = [s, c, g]
-    assert next(contact_paths(G, s, g, first)) == first
-    banned = {(s, b)}
-    assert all(p[:2] != [s, b] for p in contact_paths(G, s, g, banned=banned))
-    no_ag = list(contact_paths(G, s, g, banned_edges={frozenset((a, g))}))
-    assert all((a, g) not in zip(p, p[1:], strict=False) for p in no_ag)
-    assert len(no_ag) == 4
+
+def test_paper_bfs_contact_search_also_plans_tumble():
+    scenario = load_scenario(MODELS / "tumble.yaml")
+    r = plan(scenario, seed=0, poses_per_state=2, contact_search="bfs")
+    assert r, r.reason
+    report = validate_plan(scenario, r.to_plan_file())
+    assert report, [str(v) for v in report.violations]
+    # the first contact path has the fewest transitions, and is not realisable
+    assert len(r.object_contact.path) == 7 < len(r.contact_path)
+    with pytest.raises(ValueError, match="contact search"):
+        plan(scenario, contact_search="dfs")

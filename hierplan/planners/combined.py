@@ -20,8 +20,9 @@ them. Once a path is found, its pose sequence is turned into a pose path with mo
 OPG's own extraction, angles kept continuous) and the robot-contact stage computes the steps
 and their minimum-norm forces along it; that time is part of the combined planner's.
 
-Contact paths are tried as by the hierarchical planner (:func:`~hierplan.planners.
-hierarchical.contact_paths`, with the same pruning after an OPG failure) unless one is given.
+Contact paths are tried as by the hierarchical planner (the object-contact result's
+:meth:`~hierplan.planners.object_contact.ObjectContactResult.paths`, best first, with the same
+pruning after an OPG failure) unless one is given.
 """
 
 from __future__ import annotations
@@ -44,7 +45,6 @@ from hierplan.planners.hierarchical import (
     _params,
     _path_text,
     _Run,
-    contact_paths,
     derived_seed,
     keep_failure,
     layer_links,
@@ -196,6 +196,7 @@ def plan_combined(
     contact_path: Sequence[ContactState] | None = None,
     progress: ProgressCallback | None = None,
     backtracking: Backtracking | None = None,
+    contact_search: str = "robust",
 ) -> PlanResult:
     """The combined baseline (module docstring), parameters from ``scenario.planner``.
 
@@ -206,6 +207,7 @@ def plan_combined(
         progress: called when a stage starts and finishes.
         backtracking: bounds on contact paths and OPG resamples (pose paths are not tried one
             by one: the combined graph holds them all).
+        contact_search: ``robust`` or ``bfs``, the object-contact stage's ranking of paths.
 
     Returns:
         A :class:`~hierplan.planners.hierarchical.PlanResult` with planner ``combined``; its
@@ -233,7 +235,11 @@ def plan_combined(
     if contact_path is None:
         run.start("object_contact", "building the object-contact graph")
         oc = plan_object_contacts(
-            scenario, seed=seed, time_limit_s=max(run.clock.remaining(), 1e-3), checker=checker
+            scenario,
+            seed=seed,
+            time_limit_s=max(run.clock.remaining(), 1e-3),
+            checker=checker,
+            search=contact_search,
         )
         t = run.tally["object_contact"]
         t.attempts, t.time_s, t.programs_solved = 1, oc.time_s, oc.programs_solved
@@ -249,14 +255,8 @@ def plan_combined(
             return run.result(status, Failure("object_contact", oc.reason), oc=oc, extra=extra())
         banned: set = set()
         banned_edges: set = set()
-        paths = contact_paths(
-            oc.graph,
-            oc.start_state,
-            oc.goal_state,
-            oc.path,
-            banned if bt.prune_failed_prefixes else None,
-            run.clock.expired,
-            banned_edges,
+        paths = oc.paths(
+            banned if bt.prune_failed_prefixes else None, banned_edges, run.clock.expired
         )
     else:
         paths = iter([list(contact_path)])

@@ -5,7 +5,9 @@ contacts, with backtracking.
 ``"combined"`` for the baseline of :mod:`hierplan.planners.combined`). The hierarchical run:
 
 1. **Object contacts.** :func:`~hierplan.planners.object_contact.plan_object_contacts` builds
-   the OCG and gives the fewest-transition contact-state path ``pi_oc``.
+   the OCG and gives the best contact-state path ``pi_oc`` (``contact_search``: ``robust`` by
+   default, realisable transitions and robust states first; ``bfs``, the paper's fewest
+   transitions).
 2. **Object poses.** :func:`~hierplan.planners.object_pose.plan_object_poses` builds the OPG
    along the contact path and gives a pose path ``pi_op`` with one motion per step.
 3. **Robot contacts.** :func:`~hierplan.planners.robot_contact.plan_robot_contacts` builds the
@@ -18,9 +20,17 @@ different solutions in the previous searches"), bounded by :class:`Backtracking`
   (:meth:`~hierplan.planners.object_pose.ObjectPoseResult.next_path`), up to
   ``max_pose_paths`` per graph; then resample the OPG with a derived seed
   (:func:`derived_seed`), up to ``max_resamples`` times; then move to the next contact path;
-* the object-pose stage fails: move to the next contact-state path. Contact paths are tried in
-  order of length: first the OCG's own path, then every simple path of the OCG by increasing
-  number of states (ties in a fixed order of the states' text).
+* the object-pose stage fails: move to the next contact-state path. Contact paths come from
+  :meth:`~hierplan.planners.object_contact.ObjectContactResult.paths`, best first in the
+  object-contact stage's ranking, over its piece graph.
+
+Infeasible motions: when the robot-contact graph has no transfer edge at all for motion ``j``
+of a pose path (no finger set stabilisable at both poses realises it, reachable or not:
+:func:`infeasible_motion`), that motion (its type and end poses,
+:func:`~hierplan.planners.object_pose.motion_key`) fails whatever precedes it. It is remembered
+for the run: later pose paths avoid the OPG edges through it (``next_path(avoid=...)``), and a
+pose path that still contains it (the first one of a resampled OPG) is skipped without running
+the robot-contact stage (``pose_paths_skipped`` in the stage's statistics; a backtrack).
 
 When nothing works, the failure reported is the first one at the deepest stage reached (the
 first robot-contact failure if any robot-contact search ran); the plan file lists every attempt.
@@ -31,9 +41,10 @@ path gets no further than state ``f`` (its reachable layers end there), the pref
 ``S_0 .. S_f+1`` is recorded as failed, or, when the OPG has no edge at all between the poses
 of ``S_f`` and ``S_f+1``, the pair of states itself. When every robot-contact attempt on a contact
 path fails, the prefix up to the deepest layer the robot contacts could not reach is recorded.
-No later contact path containing a failed prefix (or pair) is tried. This is a heuristic: the
-paths skipped share the layers that could not be passed, but a later state can in principle
-change the poses of earlier layers.
+No later contact path containing a failed prefix (or pair) is tried: the prefixes and pairs are
+passed back to the object-contact result's path iterator, which avoids them from then on. This
+is a heuristic: the paths skipped share the layers that could not be passed, but a later state
+can in principle change the poses of earlier layers.
 
 Every stage gets what is left of ``time_limit_s``; a stage that times out ends the run with
 status ``timeout``. Seeds: the object-contact stage and the first OPG of every contact path use
@@ -43,7 +54,7 @@ gives the same plan.
 Statistics (:class:`~hierplan.plan.PlanStats`): per stage ``nodes`` and ``path_nodes`` are those
 of the graph that produced the plan (or of the last one built when there is no plan),
 ``time_s`` and ``programs_solved`` add up over every attempt; ``backtracks`` counts every return
-to an earlier stage.
+to an earlier stage (a failed object-pose or robot-contact run, or a skipped pose path).
 """
 
 from __future__ import annotations
@@ -66,8 +77,6 @@ from hierplan.plan import (
 )
 
 if TYPE_CHECKING:
-    import networkx as nx
-
     from hierplan.contacts import ContactState
     from hierplan.planners.object_contact import ObjectContactResult
     from hierplan.planners.object_pose import ObjectPoseResult
@@ -398,79 +407,6 @@ def _params(scenario: Scenario, planner: str) -> PlanParams:
     )
 
 
-def _state_text_key(state: ContactState) -> tuple[str, ...]:
-    from hierplan.contacts import state_key
-
-    return tuple(str(pc) for pc in state_key(state))
-
-
-def contact_paths(
-    graph: nx.Graph,
-    start: ContactState,
-    goal: ContactState,
-    first: Sequence[ContactState] | None = None,
-    banned: set[tuple[ContactState, ...]] | None = None,
-    expired: Callable[[], bool] = lambda: False,
-    banned_edges: set[frozenset[ContactState]] | None = None,
-) -> Iterator[list[ContactState]]:
-    """Simple paths from ``start`` to ``goal`` in order of length, skipping banned prefixes.
-
-    ``first`` (the OCG's own path) comes first; then, for each length, every simple path of
-    that many states, extending partial paths by neighbours in the order of their text form
-    and only towards states close enough to the goal. ``banned`` (prefixes) and
-    ``banned_edges`` (unordered pairs of states) are read as the iteration goes: a path is
-    never extended beyond a banned prefix or along a banned edge. Stops when ``expired()`` is
-    true.
-    """
-    import networkx as nx
-
-    banned = set() if banned is None else banned
-    banned_edges = set() if banned_edges is None else banned_edges
-    if start not in graph or goal not in graph or not nx.has_path(graph, start, goal):
-        return
-    dist = nx.single_source_shortest_path_length(graph, goal)
-    order = {s: _state_text_key(s) for s in graph.nodes}
-    neighbours = {u: sorted(graph[u], key=lambda v: order[v]) for u in graph.nodes}
-    first_t = tuple(first) if first else None
-
-    def is_banned(path: tuple[ContactState, ...]) -> bool:
-        return any(path[:k] in banned for k in range(2, len(path) + 1)) or any(
-            frozenset(e) in banned_edges for e in zip(path[:-1], path[1:], strict=True)
-        )
-
-    if first_t is not None and not is_banned(first_t):
-        yield list(first_t)
-    if start == goal:  # the only simple path
-        if first_t != (start,):
-            yield [start]
-        return
-    for length in range(dist[start] + 1, graph.number_of_nodes() + 1):
-        if banned_edges:
-            kept = nx.restricted_view(graph, [], [tuple(e) for e in banned_edges if len(e) == 2])
-            if not nx.has_path(kept, start, goal):
-                return
-        stack: list[tuple[ContactState, ...]] = [(start,)]
-        while stack:
-            if expired():
-                return
-            path = stack.pop()
-            u = path[-1]
-            if len(path) == length:
-                if u == goal and path != first_t and not is_banned(path):
-                    yield list(path)
-                continue
-            room = length - len(path) - 1
-            for v in reversed(neighbours[u]):
-                if v in path or dist.get(v, length + 1) > room:
-                    continue
-                if frozenset((u, v)) in banned_edges:
-                    continue
-                nxt = (*path, v)
-                if nxt in banned:
-                    continue
-                stack.append(nxt)
-
-
 def layer_links(op: ObjectPoseResult, layer: int) -> int:
     """How many OPG edges join a pose of ``layer`` and one of ``layer + 1`` (either way)."""
     G = op.graph
@@ -500,6 +436,39 @@ def robot_failure_layer(op: ObjectPoseResult, rc: RobotContactResult) -> int:
     return op.path[min(far + 1, n - 1)].layer
 
 
+def infeasible_motion(op: ObjectPoseResult, rc: RobotContactResult) -> int | None:
+    """The motion of ``op``'s pose path where ``rc`` failed, if no finger set realises it.
+
+    From the RCG's start node the reachable nodes end at some pose ``j``; when the RCG has no
+    transfer edge at all from pose ``j`` to ``j + 1`` (the RCG tests every finger set
+    stabilisable at both poses, reachable or not), motion ``j`` fails for any fingers, whatever
+    came before it. ``None`` when the failure is elsewhere (the goal reached but not released,
+    or transfers that exist but cannot be reached).
+    """
+    import networkx as nx
+
+    G = rc.graph
+    n = len(op.path)
+    starts = [v for v in G.nodes if v[0] == 0 and all(c is None for c in v[1])]
+    if not starts:
+        return None
+    reach = nx.descendants(G, starts[0]) | {starts[0]}
+    far = max(j for j, _ in reach)
+    if far >= n - 1 or any(u[0] == far and v[0] == far + 1 for u, v in G.edges):
+        return None
+    return far
+
+
+def first_bad_motion(op: ObjectPoseResult, keys: set[tuple]) -> int | None:
+    """Index of the first motion of ``op``'s pose path whose
+    :func:`~hierplan.planners.object_pose.motion_key` is in ``keys`` (``None`` if none)."""
+    if not keys:
+        return None
+    from hierplan.planners.object_pose import motion_key
+
+    return next((j for j, m in enumerate(op.motions) if motion_key(m) in keys), None)
+
+
 def reached_layer(op: ObjectPoseResult) -> int:
     """The highest layer of an OPG reachable from its start node (``-1`` without a start)."""
     import networkx as nx
@@ -526,6 +495,7 @@ def plan(
     progress: ProgressCallback | None = None,
     backtracking: Backtracking | None = None,
     contact_path: Sequence[ContactState] | None = None,
+    contact_search: str = "robust",
 ) -> PlanResult:
     """Plans a scenario: the whole planner (paper II, IV), hierarchical or combined.
 
@@ -543,6 +513,9 @@ def plan(
         backtracking: bounds of the backtracking search.
         contact_path: follow only this contact-state path instead of planning object contacts
             (the paper's Tables I-II fix one).
+        contact_search: how the object-contact stage ranks contact paths: ``robust``
+            (default) or the paper's ``bfs``
+            (:func:`~hierplan.planners.object_contact.plan_object_contacts`).
 
     Returns:
         A :class:`PlanResult`; :meth:`PlanResult.to_plan_file` gives the plan file.
@@ -550,8 +523,14 @@ def plan(
     Raises:
         ValueError: for an unknown planner or out-of-range parameters.
     """
+    from hierplan.planners.object_contact import SEARCHES
+
     if planner not in PLANNERS:
         raise ValueError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
+    if contact_search not in SEARCHES:
+        raise ValueError(
+            f"unknown contact search {contact_search!r}; choose one of {', '.join(SEARCHES)}"
+        )
     scenario = with_parameters(
         scenario, seed, poses_per_state, surface_discretization, time_limit_s
     )
@@ -559,10 +538,18 @@ def plan(
         from hierplan.planners.combined import plan_combined
 
         return plan_combined(
-            scenario, contact_path=contact_path, progress=progress, backtracking=backtracking
+            scenario,
+            contact_path=contact_path,
+            progress=progress,
+            backtracking=backtracking,
+            contact_search=contact_search,
         )
     return plan_hierarchical(
-        scenario, contact_path=contact_path, progress=progress, backtracking=backtracking
+        scenario,
+        contact_path=contact_path,
+        progress=progress,
+        backtracking=backtracking,
+        contact_search=contact_search,
     )
 
 
@@ -611,6 +598,7 @@ def plan_hierarchical(
     contact_path: Sequence[ContactState] | None = None,
     progress: ProgressCallback | None = None,
     backtracking: Backtracking | None = None,
+    contact_search: str = "robust",
 ) -> PlanResult:
     """The hierarchical planner with backtracking (module docstring), parameters from
     ``scenario.planner``.
@@ -622,9 +610,10 @@ def plan_hierarchical(
             do with their fixed 9-state path.
         progress: called when a stage starts and finishes.
         backtracking: bounds of the backtracking search.
+        contact_search: ``robust`` or ``bfs``, the object-contact stage's ranking of paths.
     """
     from hierplan.planners.object_contact import OCGStatus, plan_object_contacts
-    from hierplan.planners.object_pose import OPGStatus, plan_object_poses
+    from hierplan.planners.object_pose import OPGStatus, motion_key, plan_object_poses
     from hierplan.planners.robot_contact import RobotContactStatus, plan_robot_contacts
     from hierplan.programs.force_feasibility import ForceFeasibilitySolver
     from hierplan.programs.geometric_validity import ValidityChecker
@@ -641,7 +630,11 @@ def plan_hierarchical(
     if contact_path is None:
         run.start("object_contact", "building the object-contact graph")
         oc = plan_object_contacts(
-            scenario, seed=seed, time_limit_s=max(run.clock.remaining(), 1e-3), checker=checker
+            scenario,
+            seed=seed,
+            time_limit_s=max(run.clock.remaining(), 1e-3),
+            checker=checker,
+            search=contact_search,
         )
         t = run.tally["object_contact"]
         t.attempts = 1
@@ -663,19 +656,15 @@ def plan_hierarchical(
     # ------------------------------------------------ object poses and robot contacts
     banned: set[tuple[ContactState, ...]] = set()
     banned_edges: set[frozenset[ContactState]] = set()
+    bad_motions: set[tuple] = set()  # motion keys no finger set can realise
+    skipped = 0  # pose paths skipped for such a motion
     last_failure: Failure | None = None  # the first failure at the deepest stage
     last_op: ObjectPoseResult | None = None
     last_rc: RobotContactResult | None = None
     if oc is not None:
         last_path: list[ContactState] = list(oc.path)
-        paths: Iterator[list[ContactState]] = contact_paths(
-            oc.graph,
-            oc.start_state,
-            oc.goal_state,
-            oc.path,
-            banned if bt.prune_failed_prefixes else None,
-            run.clock.expired,
-            banned_edges,
+        paths: Iterator[list[ContactState]] = oc.paths(
+            banned if bt.prune_failed_prefixes else None, banned_edges, run.clock.expired
         )
     else:
         last_path = list(contact_path)
@@ -741,15 +730,23 @@ def plan_hierarchical(
                 run.backtracks += 1
                 break  # the pose stage failed: next contact path
             # ------------------------------------------ robot contacts on pose paths
-            for k in range(bt.max_pose_paths):
-                if k > 0:
-                    nxt = op.next_path()
+            k = 0  # pose paths given to the robot-contact stage from this OPG
+            while True:
+                bad = first_bad_motion(op, bad_motions)
+                if bad is not None:
+                    # a motion the robot contacts cannot realise with any fingers: skip the
+                    # pose path without running the stage, and avoid it in this graph
+                    skipped += 1
+                    run.tally["robot_contact"].extra["pose_paths_skipped"] = skipped
+                    run.backtracks += 1
+                    rc_fail_layer = max(rc_fail_layer, op.path[bad + 1].layer)
+                    nxt = op.next_path(op.edges_through(bad_motions))
                     run.tally["object_pose"].time_s += nxt.time_s
                     if not nxt:
                         break
-                    op = nxt
-                    last_op = op
+                    op = last_op = nxt
                     run.tally["object_pose"].path_nodes = op.counts.path_graph_nodes
+                    continue
                 if run.clock.expired():
                     return _timeout(run, "robot_contact", cpath, oc, op, last_rc)
                 run.start(
@@ -777,6 +774,7 @@ def plan_hierarchical(
                     "inferred": rc.counts.inferred,
                     "clarabel_time_s": t.extra.get("clarabel_time_s", 0.0)
                     + rc.counts.clarabel_time_s,
+                    "pose_paths_skipped": skipped,
                 }
                 run.record(Attempt("robot_contact", ci, r, k, bool(rc), rc.reason, rc.time_s))
                 run.done(
@@ -797,7 +795,19 @@ def plan_hierarchical(
                     ),
                 )
                 rc_fail_layer = max(rc_fail_layer, robot_failure_layer(op, rc))
+                j_bad = infeasible_motion(op, rc)
+                if j_bad is not None:
+                    bad_motions.add(motion_key(op.motions[j_bad]))
                 run.backtracks += 1
+                k += 1
+                if k >= bt.max_pose_paths:
+                    break
+                nxt = op.next_path(op.edges_through(bad_motions))
+                run.tally["object_pose"].time_s += nxt.time_s
+                if not nxt:
+                    break
+                op = last_op = nxt
+                run.tally["object_pose"].path_nodes = op.counts.path_graph_nodes
         if bt.prune_failed_prefixes and 0 <= rc_fail_layer < len(cpath) - 1:
             banned.add(tuple(cpath[: rc_fail_layer + 1]))
     if last_failure is None:

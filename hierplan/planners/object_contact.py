@@ -12,9 +12,24 @@ validity, discarded if invalid and expanded in turn if valid. All seeds share on
 validity (no state is tested twice), so their subgraphs merge into one graph. The start and goal
 states (detected at the start and goal poses, which are their witnesses) are added and expanded
 too. If start and goal are not connected, more seeds are looked for: after the user's seeds, the
-automatic ones (:func:`automatic_seeds`). A breadth-first search gives the path with the fewest
-transitions; :meth:`ObjectContactResult.paths` yields further simple paths in order of length for
-the backtracking planner.
+automatic ones (:func:`automatic_seeds`). The path is searched on the piece graph (below) and
+:meth:`ObjectContactResult.paths` yields further simple paths, best first, for the backtracking
+planner.
+
+**Ranking contact paths** (``search``). The paper's breadth-first search (``bfs``) returns the
+path with the fewest transitions. Containment makes neighbours of states that no single motion
+joins (from the box pushed into the corner of table and block straight to its side resting on
+the block's corner: the table contact must break and the block contact shrink at once), and the
+shortest paths use such transitions and measure-zero states (a corner balanced on a corner), so
+the object-pose stage fails on them one after the other. The default, ``robust``, is a
+least-cost search (:func:`best_first_paths`, A* over simple paths) where an edge costs one
+transition, plus half the :func:`state_penalty` of each end (vertex-vertex contacts, states
+without freedom), plus :data:`UNREALISED_COST` when the edge has no *transition witness*: a pose
+of each piece joined by one checked primitive of the object-pose stage's transition generators
+(:class:`EdgeWitnesses`, :class:`~hierplan.planners.object_pose.Transitions`). Witnesses are
+looked for lazily, only for edges of partial paths the search takes from its queue, and
+memoised per edge; the graphs keep every edge for reporting. ``bfs`` keeps the fewest
+transitions first and breaks ties by the penalties (scaled by :data:`BFS_TIE_BREAK`).
 
 **Pieces.** Containment compares features, not places: ``(table, e0, e2)`` (standing on the
 table top) contains ``(table, v1, v2)`` (a corner on the table's far end) wherever the box
@@ -25,7 +40,7 @@ and cannot cross a part of it covered by another obstacle (the block on the tabl
 on an edge is split by the edge's *free intervals* (:func:`free_intervals`), and a PC on a vertex
 of an edge is adjacent only to the intervals that end at that vertex (:func:`piece_contains`).
 Each piece has its own witness. ``graph`` stays the paper's state-level OCG; ``path`` is the
-sequence of states of the shortest piece path. Other disconnections of a state's poses (a narrow
+sequence of states of the best piece path. Other disconnections of a state's poses (a narrow
 passage that blocks a rotation, a free space in two parts) are not detected.
 
 Validity tests, by the number of PCs:
@@ -58,10 +73,12 @@ goal pose in the free state is then an invalid start or goal.
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import math
 import time
-from collections.abc import Iterable, Iterator, Sequence
+import zlib
+from collections.abc import Callable, Hashable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 
@@ -82,6 +99,7 @@ from hierplan.contacts import (
     state_to_str,
 )
 from hierplan.geometry import ConvexPolygon, Feature, Pose, wrap_angle
+from hierplan.planners.object_pose import Connection, MotionChecker, Transitions, state_freedom
 from hierplan.programs.geometric_validity import (
     ValidityChecker,
     edge_edge_orientation,
@@ -113,6 +131,28 @@ NEAR_MISS_DEPTH = 2e-3
 
 MAX_SEED_PCS = 3
 """Largest number of PCs combined by the automatic seed search."""
+
+SEARCHES = ("robust", "bfs")
+"""How :func:`plan_object_contacts` ranks contact paths (see the module docstring)."""
+
+VERTEX_VERTEX_PENALTY = 1.0
+"""Path cost, in transitions, of each vertex-vertex PC of a state on the path."""
+
+RIGID_PENALTY = 1.0
+"""Path cost, in transitions, of a state on the path that leaves the object no freedom."""
+
+UNREALISED_COST = 10.0
+"""Extra cost, in transitions, of an edge for which no transition witness was found."""
+
+BFS_TIE_BREAK = 1e-3
+"""Scale of the penalties in the ``bfs`` search: they only break ties between equally long
+paths (a path's penalties sum to far less than one transition)."""
+
+POOL_SAMPLES = 4
+"""Poses sampled per one- or two-PC piece (besides its witness) to look for transitions from."""
+
+POOL_MAX = 8
+"""Most poses kept per piece to look for transitions from (witness, samples, transition ends)."""
 
 
 # ----------------------------------------------------------------------------- free intervals
@@ -414,6 +454,12 @@ class ObjectContactResult:
         time_s: wall-clock time of the whole call.
         seed_search: counts and cost of the automatic seed search (``None`` if not run).
         stage: ``"object-contact"``.
+        search: ``"robust"`` or ``"bfs"``, how paths are ranked (module docstring).
+        path_cost: the cost of :attr:`path` in that ranking.
+        path_transitions: for ``robust``, the transition witness of each edge of the path (a
+            checked primitive from a pose of one piece to a pose of the next; ``None`` for an
+            edge without one); empty for ``bfs``.
+        transitions: the memo of transition witnesses (``None`` for ``bfs``).
     """
 
     status: OCGStatus
@@ -435,33 +481,60 @@ class ObjectContactResult:
     time_s: float = 0.0
     seed_search: SeedSearch | None = None
     stage: str = STAGE
+    search: str = "robust"
+    path_cost: float = 0.0
+    path_transitions: list[Connection | None] = field(default_factory=list)
+    transitions: EdgeWitnesses | None = None
 
     def __bool__(self) -> bool:
         return self.status is OCGStatus.FOUND
 
-    def paths(self) -> Iterator[list[ContactState]]:
-        """Simple paths of states from start to goal, shortest first, each once.
+    def edge_cost(self, p: Piece, q: Piece, decide: bool = True) -> float:
+        """The cost of the piece-graph edge ``p - q`` in this result's ranking.
 
-        The first is :attr:`path`; the others follow the piece graph's simple paths in order of
-        length (``networkx.shortest_simple_paths``), as sequences of states. Nothing is yielded
-        when no path exists.
+        One transition plus half the :func:`state_penalty` of each end (so a path pays each
+        inner state's penalty once); ``bfs`` scales the penalties by :data:`BFS_TIE_BREAK`;
+        ``robust`` adds :data:`UNREALISED_COST` when the edge has no transition witness,
+        deciding that first when ``decide`` (otherwise an undecided edge counts as realised).
         """
-        for pieces in self.piece_paths():
+        scale = BFS_TIE_BREAK if self.search == "bfs" else 1.0
+        c = 1.0 + 0.5 * scale * (state_penalty(p.state) + state_penalty(q.state))
+        if self.transitions is None:
+            return c
+        known = self.transitions.known(p, q)
+        if known is None and decide:
+            known = self.transitions.find(p, q) is not None
+        return c if known is None or known else c + UNREALISED_COST
+
+    def paths(
+        self,
+        banned_prefixes: set[tuple[ContactState, ...]] | None = None,
+        banned_pairs: set[frozenset[ContactState]] | None = None,
+        expired: Callable[[], bool] | None = None,
+    ) -> Iterator[list[ContactState]]:
+        """Simple paths of states from start to goal, best first, each sequence once.
+
+        The first is :attr:`path`; the others follow in order of :meth:`edge_cost` summed
+        over the piece graph (:func:`best_first_paths`; for ``bfs``, fewest transitions
+        first). ``banned_prefixes`` (tuples of states) and ``banned_pairs`` (unordered pairs
+        of states) are read as the iteration goes: no path begins with a banned prefix or
+        joins a banned pair, so a caller that finds a transition unrealisable can add it and
+        the next paths avoid it. Stops when ``expired()`` is true; nothing is yielded when no
+        path exists.
+        """
+        for pieces in self.piece_paths(banned_prefixes, banned_pairs, expired):
             yield [p.state for p in pieces]
 
-    def piece_paths(self) -> Iterator[list[Piece]]:
+    def piece_paths(
+        self,
+        banned_prefixes: set[tuple[ContactState, ...]] | None = None,
+        banned_pairs: set[frozenset[ContactState]] | None = None,
+        expired: Callable[[], bool] | None = None,
+    ) -> Iterator[list[Piece]]:
         """Like :meth:`paths`, with the pieces (one per distinct sequence of states)."""
-        if not self.path:
+        if self.start_piece is None or self.goal_piece is None or not self.path:
             return
-        seen = {tuple(self.path)}
-        yield list(self.path_pieces)
-        if self.start_piece == self.goal_piece:
-            return
-        for p in nx.shortest_simple_paths(self.piece_graph, self.start_piece, self.goal_piece):
-            key = tuple(q.state for q in p)
-            if key not in seen:
-                seen.add(key)
-                yield p
+        yield from _ranked_piece_paths(self, banned_prefixes, banned_pairs, expired)
 
     def to_json(self) -> dict:
         """A JSON-ready dict: states (text, PCs, witness), edges, path, seeds and counts."""
@@ -498,6 +571,19 @@ class ObjectContactResult:
             "path_pieces": [str(p) for p in self.path_pieces],
             "seeds": [state_to_str(s) for s in self.seeds],
             "seed_source": self.seed_source,
+            "search": self.search,
+            "path_cost": self.path_cost,
+            "path_transitions": [
+                None
+                if c is None
+                else {
+                    "kind": c.kind,
+                    "primitives": [p.type for p in c.primitives],
+                    "from": [float(v) for v in c.primitives[0].X0],
+                    "to": [float(v) for v in c.primitives[-1].X1],
+                }
+                for c in self.path_transitions
+            ],
             "counts": {
                 "states_generated": self.states_generated,
                 "states_valid": self.states_valid,
@@ -506,6 +592,8 @@ class ObjectContactResult:
                 "edges": self.graph.number_of_edges(),
                 "pieces": self.piece_graph.number_of_nodes(),
                 "piece_edges": self.piece_graph.number_of_edges(),
+                "edges_checked": 0 if self.transitions is None else self.transitions.checked,
+                "edges_witnessed": 0 if self.transitions is None else self.transitions.found,
             },
             "time_s": self.time_s,
         }
@@ -513,6 +601,41 @@ class ObjectContactResult:
 
 class _TimeoutError(Exception):
     """The time budget ran out (internal; turned into a TIMEOUT result)."""
+
+
+def _ranked_piece_paths(
+    r: ObjectContactResult,
+    banned_prefixes: set[tuple[ContactState, ...]] | None,
+    banned_pairs: set[frozenset[ContactState]] | None,
+    expired: Callable[[], bool] | None,
+) -> Iterator[list[Piece]]:
+    """The piece paths of :meth:`ObjectContactResult.piece_paths`."""
+    prefixes = set() if banned_prefixes is None else banned_prefixes
+    pairs = set() if banned_pairs is None else banned_pairs
+
+    def banned(path: tuple[Piece, ...]) -> bool:
+        states = tuple(p.state for p in path)
+        if prefixes and any(states[:k] in prefixes for k in range(2, len(states) + 1)):
+            return True
+        return bool(pairs) and any(
+            frozenset(e) in pairs for e in zip(states[:-1], states[1:], strict=True)
+        )
+
+    seen: set[tuple[ContactState, ...]] = set()
+    for pieces, _ in best_first_paths(
+        r.piece_graph,
+        r.start_piece,
+        r.goal_piece,
+        lambda p, q: r.edge_cost(p, q, decide=False),
+        r.edge_cost,
+        banned=banned,
+        order=piece_order,
+        expired=expired,
+    ):
+        key = tuple(p.state for p in pieces)
+        if key not in seen:
+            seen.add(key)
+            yield pieces
 
 
 def _order_key(state: ContactState) -> tuple:
@@ -1214,6 +1337,211 @@ def automatic_seeds(validity: StateValidity, max_pcs: int = MAX_SEED_PCS) -> See
     )
 
 
+# ------------------------------------------------------------------------- path search
+
+
+def state_penalty(state: ContactState) -> float:
+    """The robustness penalty of a state on a contact path, in transitions.
+
+    :data:`VERTEX_VERTEX_PENALTY` per vertex-vertex PC (a corner balanced on a corner: a
+    measure-zero set of the single-PC poses, entered only exactly) plus :data:`RIGID_PENALTY`
+    when the state leaves the object no freedom
+    (:func:`~hierplan.planners.object_pose.state_freedom` ``<= 0``: isolated poses, which a
+    pose path must enter and leave at the same pose).
+
+    >>> from hierplan.geometry import Feature
+    >>> vv = PrincipalContact("b", Feature("v", 1), Feature("v", 3))
+    >>> ve = PrincipalContact("t", Feature("v", 0), Feature("e", 2))
+    >>> state_penalty(frozenset([ve])), state_penalty(frozenset([vv])), state_penalty(
+    ...     frozenset([vv, ve]))
+    (0.0, 1.0, 2.0)
+    """
+    vv = sum(1 for pc in state if pc.kind == "vertex-vertex")
+    rigid = bool(state) and state_freedom(state) <= 0
+    return VERTEX_VERTEX_PENALTY * vv + RIGID_PENALTY * float(rigid)
+
+
+def best_first_paths(
+    graph: nx.Graph,
+    start: Hashable,
+    goal: Hashable,
+    optimistic: Callable[[Hashable, Hashable], float],
+    cost: Callable[[Hashable, Hashable], float] | None = None,
+    *,
+    banned: Callable[[tuple[Hashable, ...]], bool] | None = None,
+    order: Callable[[Hashable], tuple] | None = None,
+    expired: Callable[[], bool] | None = None,
+) -> Iterator[tuple[list[Hashable], float]]:
+    """Simple paths from ``start`` to ``goal`` in order of cost, evaluating edge costs lazily.
+
+    An A* search over partial paths (solver-free: every cost is a callable). A path's cost is
+    the sum of ``cost(u, v)`` over its edges; ``optimistic(u, v) <= cost(u, v)`` is a cheap
+    lower bound (``cost`` defaults to it). Partial paths are queued with optimistic edge
+    costs; ``cost`` of an edge is called only when a partial path ending with it is taken
+    from the queue, which re-queues the path with the true cost. The heuristic is the
+    optimistic distance to ``goal`` (Dijkstra), a consistent lower bound, so complete paths
+    come out in non-decreasing true cost, each once. ``banned(path)`` (a tuple of nodes, read
+    as the iteration goes) drops a partial path and all its extensions; ``cost`` may return
+    ``math.inf`` to drop an edge. Ties go to the longer partial path, then to the order of
+    insertion, which follows ``order`` over the neighbours: nothing depends on hashing.
+
+    >>> G = nx.Graph([("s", "a"), ("a", "g"), ("s", "b"), ("b", "g"), ("s", "g")])
+    >>> w = {frozenset(e): c for e, c in ((("s", "g"), 5), (("s", "a"), 1), (("a", "g"), 1),
+    ...      (("s", "b"), 1), (("b", "g"), 2))}
+    >>> [(p, c) for p, c in best_first_paths(G, "s", "g", lambda u, v: w[frozenset((u, v))])]
+    [(['s', 'a', 'g'], 2.0), (['s', 'b', 'g'], 3.0), (['s', 'g'], 5.0)]
+
+    Yields:
+        ``(path, cost)``.
+    """
+    if start not in graph or goal not in graph:
+        return
+    lazy = cost is not None
+    order = order or (lambda n: ())
+    h = nx.single_source_dijkstra_path_length(graph, goal, weight=lambda a, b, _: optimistic(b, a))
+    if start not in h:
+        return
+    neighbours: dict[Hashable, list[Hashable]] = {}
+    tie = itertools.count()
+    # (f, -length, tie, path, cost without the last edge, cost of the last edge, exact?)
+    heap: list[tuple[float, int, int, tuple[Hashable, ...], float, float, bool]] = [
+        (h[start], -1, next(tie), (start,), 0.0, 0.0, True)
+    ]
+    while heap:
+        if expired is not None and expired():
+            return
+        _, _, _, path, g0, w, exact = heapq.heappop(heap)
+        if not exact:
+            c = cost(path[-2], path[-1])  # type: ignore[misc]
+            if not math.isinf(c):
+                f = g0 + c + h[path[-1]]
+                heapq.heappush(heap, (f, -len(path), next(tie), path, g0, c, True))
+            continue
+        if banned is not None and banned(path):
+            continue
+        g = g0 + w
+        u = path[-1]
+        if u == goal:
+            yield list(path), g
+            continue
+        if u not in neighbours:
+            neighbours[u] = sorted((v for v in graph[u] if v in h), key=order)
+        for v in neighbours[u]:
+            if v in path:
+                continue
+            c = optimistic(u, v)
+            entry = (g + c + h[v], -len(path) - 1, next(tie), (*path, v), g, c, not lazy)
+            heapq.heappush(heap, entry)
+
+
+class EdgeWitnesses:
+    """Transition witnesses of the piece graph's edges, found on demand and memoised per edge.
+
+    The witness of an edge ``P1 - P2`` is a pose of each piece joined by one checked
+    contact-preserving primitive (the object-pose stage's transition generators,
+    :class:`~hierplan.planners.object_pose.Transitions`): breaking from the poses of the
+    more-constrained piece, making from those of the less-constrained one. The poses tried for
+    a piece (its *pool*) are its witness, up to :data:`POOL_SAMPLES` more poses of the piece
+    for one- and two-PC states (single-PC samples from a generator seeded with ``seed`` and the
+    piece's text; evenly spread candidates of :func:`pair_candidate_poses`), and the ends of
+    transitions already found into it, at most :data:`POOL_MAX`. The answer for an edge is the
+    first one computed; the order of the calls, and so the pools, follows the search, which is
+    deterministic.
+
+    Args:
+        validity: the state memo (scenario, collision world, free intervals).
+        pieces: the piece graph (node attribute ``witness``).
+        seed: seed of the pose samples.
+    """
+
+    def __init__(self, validity: StateValidity, pieces: nx.Graph, seed: int) -> None:
+        self.sc = validity.scenario
+        self.world = validity.world
+        self.free = validity.free
+        self.pieces = pieces
+        self.seed = int(seed)
+        self.transitions = Transitions(self.sc, MotionChecker(self.sc, self.world))
+        self.memo: dict[tuple[Piece, Piece], Connection | None] = {}
+        self.pools: dict[Piece, list[Pose]] = {}
+        self.time_s = 0.0
+
+    @property
+    def found(self) -> int:
+        """Edges with a witness."""
+        return sum(c is not None for c in self.memo.values())
+
+    @property
+    def checked(self) -> int:
+        """Edges decided."""
+        return len(self.memo)
+
+    def known(self, p: Piece, q: Piece) -> bool | None:
+        """Whether edge ``p - q`` has a witness (``None``: not decided yet)."""
+        key = _edge_key(p, q)
+        return None if key not in self.memo else self.memo[key] is not None
+
+    def find(self, p: Piece, q: Piece) -> Connection | None:
+        """The witness of edge ``p - q`` as a connection from ``p``'s pose to ``q``'s."""
+        key = _edge_key(p, q)
+        if key not in self.memo:
+            t0 = time.perf_counter()
+            a, b = key
+            conn = self.transitions.witness(a.state, b.state, self.pool(a), self.pool(b))
+            self.memo[key] = conn
+            if conn is not None:
+                for piece, X in ((a, conn.primitives[0].X0), (b, conn.primitives[-1].X1)):
+                    pool = self.pool(piece)
+                    if len(pool) < POOL_MAX and all(not np.allclose(X, Y, atol=1e-9) for Y in pool):
+                        pool.append(np.asarray(X, dtype=float).copy())
+            self.time_s += time.perf_counter() - t0
+        conn = self.memo[key]
+        if conn is None or key[0] == p:
+            return conn
+        return conn.reversed()
+
+    def pool(self, piece: Piece) -> list[Pose]:
+        """The poses of ``piece`` that transitions are looked for from (class docstring)."""
+        if piece not in self.pools:
+            self.pools[piece] = [np.asarray(self.pieces.nodes[piece]["witness"], dtype=float)]
+            self.pools[piece] += self._samples(piece)
+        return self.pools[piece]
+
+    def _samples(self, piece: Piece) -> list[Pose]:
+        sc, state = self.sc, piece.state
+        if len(state) == 1:
+            (pc,) = state
+            rng = np.random.default_rng([self.seed, zlib.crc32(str(piece).encode())])
+            X = single_candidate_poses(sc, self.free, pc, rng, SINGLE_PC_BATCH)
+        elif len(state) == 2:
+            X, _ = pair_candidate_poses(sc, *state_key(state))
+        else:
+            return []
+        if len(X) == 0:
+            return []
+        X = X[np.min(separations(sc, X, clear=2.0 * sc.planner.contact_tolerance), axis=1) >= -1e-9]
+        X = X[[p == piece for p in pieces_at(sc, self.free, state, X)]] if len(X) else X
+        out: list[Pose] = []
+        if len(X) == 0:
+            return out
+        # Spread over the candidates (a random order for samples, along theta for pairs).
+        for k in np.unique(np.linspace(0, len(X) - 1, 4 * POOL_SAMPLES).round().astype(int)):
+            if realizes(sc, self.world, state, X[k]):
+                out.append(X[k].copy())
+                if len(out) == POOL_SAMPLES:
+                    break
+        return out
+
+
+def piece_order(p: Piece) -> tuple:
+    """A total order of pieces by their text (fewer PCs first), independent of hashing."""
+    ks = tuple(-1 if k is None else k for k in p.intervals)
+    return (len(p.state), tuple(str(pc) for pc in state_key(p.state)), ks)
+
+
+def _edge_key(p: Piece, q: Piece) -> tuple[Piece, Piece]:
+    return (p, q) if piece_order(p) <= piece_order(q) else (q, p)
+
+
 # ------------------------------------------------------------------------------ the planner
 
 
@@ -1276,8 +1604,9 @@ def plan_object_contacts(
     time_limit_s: float | None = None,
     checker: ValidityChecker | None = None,
     use_user_seeds: bool = True,
+    search: str = "robust",
 ) -> ObjectContactResult:
-    """Builds the object-contact graph of ``scenario`` and finds the fewest-transition path.
+    """Builds the object-contact graph of ``scenario`` and finds the best contact path.
 
     Args:
         scenario: the scenario (start and goal poses, obstacles, user seeds, prehensile flag).
@@ -1286,10 +1615,19 @@ def plan_object_contacts(
         time_limit_s: wall-clock budget (default: ``scenario.planner.time_limit_s``).
         checker: the IPOPT validity checker to use (built if omitted).
         use_user_seeds: grow from ``scenario.seeds`` first; if false, only automatic seeds.
+        search: ``"robust"`` (default): least cost, where an edge costs one transition plus
+            the penalties of its states (:func:`state_penalty`) plus :data:`UNREALISED_COST`
+            without a transition witness (:class:`EdgeWitnesses`, found lazily); ``"bfs"``:
+            the paper's fewest transitions, ties broken by the penalties.
 
     Returns:
         The result; its status says whether a path was found and, if not, why.
+
+    Raises:
+        ValueError: for an unknown ``search``.
     """
+    if search not in SEARCHES:
+        raise ValueError(f"unknown search {search!r}; choose one of {', '.join(SEARCHES)}")
     t0 = time.perf_counter()
     seed = scenario.planner.random_seed if seed is None else seed
     limit = scenario.planner.time_limit_s if time_limit_s is None else time_limit_s
@@ -1304,7 +1642,7 @@ def plan_object_contacts(
     ends: dict[str, Piece | None] = {"start": None, "goal": None}
     all_seeds: list[ContactState] = []
     sources: list[str] = []
-    search: SeedSearch | None = None
+    seeds_found: SeedSearch | None = None
 
     def result(status: OCGStatus, reason: str, pieces: Sequence[Piece] = ()) -> ObjectContactResult:
         graph = build.graph
@@ -1329,7 +1667,8 @@ def plan_object_contacts(
             states_valid=validity.valid,
             programs_solved=validity.programs_solved,
             time_s=time.perf_counter() - t0,
-            seed_search=search,
+            seed_search=seeds_found,
+            search=search,
         )
 
     for status, X, state, what in (
@@ -1357,8 +1696,8 @@ def plan_object_contacts(
             if stage == "user":
                 seeds = user
             else:
-                search = automatic_seeds(validity)
-                seeds = search.seeds
+                seeds_found = automatic_seeds(validity)
+                seeds = seeds_found.seeds
             sources.append(stage)
             all_seeds += [s for s in seeds if s not in all_seeds]
             build.grow([*seeds, start_state, goal_state])
@@ -1381,4 +1720,34 @@ def plan_object_contacts(
             f"{' and '.join(sources)} seeds"
             + ("" if allow_free else "; the free state is excluded (prehensile is false)"),
         )
-    return result(OCGStatus.FOUND, "", nx.shortest_path(build.pieces, ends["start"], ends["goal"]))
+    return _with_best_path(
+        result(OCGStatus.FOUND, ""), validity, seed, t0, lambda: time.perf_counter() > t0 + limit
+    )
+
+
+def _with_best_path(
+    res: ObjectContactResult,
+    validity: StateValidity,
+    seed: int,
+    t0: float,
+    expired: Callable[[], bool],
+) -> ObjectContactResult:
+    """``res`` (found, without a path yet) with the first path of its ranking."""
+    if res.search == "robust":
+        res.transitions = EdgeWitnesses(validity, res.piece_graph, seed)
+    first = next(_ranked_piece_paths(res, None, None, expired), None)
+    if first is None:
+        res.status = OCGStatus.TIMEOUT
+        res.reason = "time limit reached while searching the piece graph for a contact path"
+        res.time_s = time.perf_counter() - t0
+        return res
+    res.path = [p.state for p in first]
+    res.path_pieces = list(first)
+    for p in first:
+        res.witness[p.state] = res.piece_graph.nodes[p]["witness"]
+    edges = list(itertools.pairwise(first))
+    res.path_cost = float(sum(res.edge_cost(p, q) for p, q in edges))
+    if res.transitions is not None:
+        res.path_transitions = [res.transitions.find(p, q) for p, q in edges]
+    res.time_s = time.perf_counter() - t0
+    return res

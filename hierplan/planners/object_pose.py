@@ -272,17 +272,32 @@ class OPGCounts:
 
 
 class _PathSource:
-    """The shared iterator of simple paths of one graph, in order of cost."""
+    """The shared iterator of simple paths of one graph, in order of cost, each once, never
+    through an avoided edge (avoiding more edges restarts the iteration on the smaller graph;
+    paths already given are not given again)."""
 
     def __init__(self, graph: nx.DiGraph, source: Any, target: Any) -> None:
         self._it: Iterator[list[Any]] | None = None
         self.graph, self.source, self.target = graph, source, target
+        self.avoided: set[tuple[Any, Any]] = set()
+        self.given: set[tuple[Any, ...]] = set()
+
+    def avoid(self, edges: Iterable[tuple[Any, Any]]) -> None:
+        new = {tuple(e) for e in edges} - self.avoided
+        if new:
+            self.avoided |= new
+            self._it = None
 
     def next(self) -> list[Any] | None:
         if self._it is None:
-            self._it = nx.shortest_simple_paths(self.graph, self.source, self.target, "weight")
+            view = nx.restricted_view(self.graph, [], sorted(self.avoided))
+            self._it = nx.shortest_simple_paths(view, self.source, self.target, "weight")
         try:
-            return next(self._it)
+            while True:
+                path = next(self._it)
+                if tuple(path) not in self.given:
+                    self.given.add(tuple(path))
+                    return path
         except (StopIteration, nx.NetworkXNoPath):
             return None
 
@@ -329,16 +344,34 @@ class ObjectPoseResult:
     def __bool__(self) -> bool:
         return self.status is OPGStatus.FOUND
 
-    def next_path(self) -> ObjectPoseResult:
+    def next_path(self, avoid: Iterable[tuple[Any, Any]] = ()) -> ObjectPoseResult:
         """The next-cheapest simple path of the same graph (backtracking from a later stage).
+
+        Args:
+            avoid: graph edges ``(u, v)`` the path must not use, from now on (with those
+                avoided before), e.g. :meth:`edges_through` motions a later stage found
+                infeasible.
 
         Returns a result with status NO_PATH when no further path exists.
         """
         t0 = time.perf_counter()
+        if self._source is not None:
+            self._source.avoid(avoid)
         nodes = None if self._source is None else self._source.next()
         if nodes is None:
             return _replace_path(self, None, OPGStatus.NO_PATH, "no further pose path", t0)
         return _replace_path(self, nodes, OPGStatus.FOUND, "", t0)
+
+    def edges_through(self, keys: set[tuple]) -> list[tuple[Any, Any]]:
+        """The graph edges whose connection has a primitive with a :func:`motion_key` in
+        ``keys``."""
+        if not keys:
+            return []
+        return [
+            (u, v)
+            for u, v, conn in self.graph.edges(data="connection")
+            if any(primitive_key(p) in keys for p in conn.primitives)
+        ]
 
     def resample(self, seed: int) -> ObjectPoseResult:
         """A new OPG for the same contact path and settings, sampled with ``seed``."""
@@ -365,6 +398,21 @@ class ObjectPoseResult:
             "path": [n.to_dict() for n in self.path],
             "motions": [motion_to_dict(m) for m in self.motions],
         }
+
+
+def _pose_key(X: Pose) -> tuple[float, float, float]:
+    return (round(float(X[0]), 9), round(float(X[1]), 9), round(float(wrap_angle(X[2])), 9))
+
+
+def motion_key(m: Motion) -> tuple:
+    """A motion's type and end poses (angles wrapped, rounded to 1e-9): equal for a motion of a
+    pose path and the graph primitive it came from (:func:`primitive_key`), in any OPG."""
+    return (m.type, _pose_key(m.X_start), _pose_key(m.X_end))
+
+
+def primitive_key(p: Primitive) -> tuple:
+    """The :func:`motion_key` of the motion made from primitive ``p``."""
+    return (p.type, _pose_key(p.X0), _pose_key(p.X1))
 
 
 def motion_to_dict(m: Motion) -> dict[str, Any]:
@@ -892,69 +940,39 @@ class _NodeData:
     origin_pose: Pose | None = None
 
 
-class _TimeoutError(Exception):
-    pass
+class Transitions:
+    """Transition primitives between two neighbouring contact states (Fig. 8, steps 2-3), and
+    the checks that select among them.
 
+    *Breaking* moves a pose of the more-constrained state ``Sm`` by a small pure motion that
+    keeps the contacts of the less-constrained state ``Sl`` (:meth:`break_options`); *making*
+    moves a pose of ``Sl`` along its contacts until ``Sm``'s new contact closes
+    (:meth:`make_options`). :meth:`select` runs the checks of :class:`MotionChecker` on groups
+    of alternatives; :meth:`witness` finds one checked transition between two sets of poses.
+    The object-pose graph uses them for its transition nodes, the object-contact planner to
+    verify that an edge of its graph is realised by a motion.
 
-class _Builder:
-    def __init__(
-        self,
-        scenario: Scenario,
-        path: list[ContactState],
-        checker: ValidityChecker,
-        seed: int,
-        k: int,
-        deadline: float,
-        neighbours: int | None,
-    ) -> None:
+    Args:
+        scenario: the scenario.
+        mc: the motion checker (its collision world and state oracle).
+    """
+
+    def __init__(self, scenario: Scenario, mc: MotionChecker) -> None:
         self.sc = scenario
-        self.path = path
-        self.vc = checker
-        self.seed = seed
-        self.k = k
-        self.deadline = deadline
-        self.neighbours = neighbours
-        self.world = checker.world
-        self.mc = MotionChecker(scenario, self.world)
+        self.mc = mc
         self.radius = scenario.object.polygon.radius
         self.tol = scenario.planner.contact_tolerance
-        self.G = nx.DiGraph()
-        self.layers: list[list[int]] = [[] for _ in path]
-        self.nodes: list[_NodeData] = []
-        self.counts = OPGCounts()
-        self.blocked: int | None = None
         V = np.vstack([o.polygon.vertices for o in scenario.obstacles])
         self.scene_size = float(np.hypot(*(V.max(axis=0) - V.min(axis=0))))
 
-    # -------------------------------------------------------------- helpers
-    def _tick(self) -> None:
-        if time.perf_counter() > self.deadline:
-            raise _TimeoutError
-
-    def add_node(self, X: Pose, layer: int, kind: str, **extra: Any) -> tuple[int, bool]:
-        X = np.array([X[0], X[1], float(wrap_angle(X[2]))])
-        for n in self.layers[layer]:
-            if _pose_distance(self.nodes[n].X, X, self.radius) <= DUPLICATE_TOL:
-                return n, False
-        nid = len(self.nodes)
-        self.nodes.append(_NodeData(X, layer, kind, **extra))
-        self.layers[layer].append(nid)
-        self.G.add_node(nid, node=PoseNode(X, self.path[layer], layer, kind))
-        return nid, True
-
-    def add_connection(self, u: int, v: int, conn: Connection, both: bool) -> None:
-        self.G.add_edge(u, v, connection=conn, weight=conn.cost)
-        if both:
-            rev = conn.reversed()
-            self.G.add_edge(v, u, connection=rev, weight=rev.cost)
-
-    def _conn(self, option: Option, kind: str) -> Connection:
+    def connection(self, option: Option, kind: str) -> Connection:
+        """The :class:`Connection` of ``option``, costed by :func:`motion_cost`."""
         prims = [p for p, _, _ in option]
         states = [option[0][1]] + [b for _, _, b in option]
         cost = sum(motion_cost(p, self.radius) for p in prims)
         return Connection(prims, states, kind, cost)
 
-    def _select(self, groups: list[list[Option]]) -> list[int | None]:
+    def select(self, groups: list[list[Option]]) -> list[int | None]:
         """Per group, the first option whose every primitive passes the checks.
 
         Round ``r`` state-checks the ``r``-th option of every group still open, in one batch;
@@ -980,6 +998,237 @@ class _Builder:
             open_ = still
             r += 1
         return out
+
+    def break_options(self, X: Pose, Sm: ContactState, Sl: ContactState) -> list[Option]:
+        """Small pure motions from ``X`` (in ``Sm``) that may land in ``Sl`` (Fig. 8, step 2):
+        rotations about and slides along the contacts ``Sl`` keeps, or for the free state lifts
+        along the contact normals (and their sum)."""
+        V = self.sc.object.polygon.at(X)
+        prims: list[Primitive] = []
+        if Sl:
+            c = state_centre(self.sc, Sl, X)
+            d = state_slide(self.sc, Sl, float(X[2]))
+            for travel in BREAK_TRAVELS:
+                step = travel * self.tol
+                if c is not None:
+                    reach = float(np.max(np.hypot(*(V - c).T)))
+                    for sgn in (1.0, -1.0):
+                        prims.append(
+                            Primitive("rotation", X, rotate_pose_about(X, c, sgn * step / reach), c)
+                        )
+                if d is not None:
+                    for sgn in (1.0, -1.0):
+                        Y = np.array([X[0] + sgn * step * d[0], X[1] + sgn * step * d[1], X[2]])
+                        prims.append(Primitive("translation", X, Y))
+            prims += self.slides_to_vertex(X, Sm, Sl)
+        else:
+            dirs = [self.away(pc, X) for pc in state_key(Sm)]
+            if len(dirs) > 1:
+                s = np.sum(dirs, axis=0)
+                if float(np.hypot(*s)) > 1e-6:
+                    dirs = [s / float(np.hypot(*s)), *dirs]
+            for travel in BREAK_TRAVELS:
+                step = travel * self.tol
+                for u in dirs:
+                    Y = np.array([X[0] + step * u[0], X[1] + step * u[1], X[2]])
+                    prims.append(Primitive("translation", X, Y))
+        return [[(p, Sm, Sl)] for p in prims]
+
+    def slides_to_vertex(self, X: Pose, Sm: ContactState, Sl: ContactState) -> list[Primitive]:
+        """Slides that keep ``Sm`` until a contact of ``Sm`` shrinks to ``Sl``'s vertex-vertex
+        contact: an object vertex sliding to the end of an obstacle edge, an object edge
+        sliding over an obstacle vertex to its end, or two edges sliding apart until only their
+        end vertices touch."""
+        d = state_slide(self.sc, Sm, float(X[2]))
+        if d is None:
+            return []
+        poly = self.sc.object.polygon
+        V = poly.at(X)
+        out = []
+        for z in state_key(Sl):
+            if z in Sm or z.kind != "vertex-vertex":
+                continue
+            holder = [w for w in Sm if pc_contains(w, z, poly, self.sc.obstacle_polygons)]
+            if len(holder) != 1:
+                continue
+            r = _obs(self.sc, z).vertices[z.fixed.index] - V[z.object.index]
+            if float(np.hypot(*r)) > 1e-12 and abs(float(d[0] * r[1] - d[1] * r[0])) <= 1e-9:
+                out.append(Primitive("translation", X, np.array([X[0] + r[0], X[1] + r[1], X[2]])))
+        return out
+
+    def away(self, pc: PrincipalContact, X: Pose) -> np.ndarray:
+        """The direction that moves the object straight off ``pc``."""
+        obs = _obs(self.sc, pc)
+        if pc.kind in ("vertex-edge", "edge-edge"):
+            return obs.normals[pc.fixed.index].copy()
+        if pc.kind == "edge-vertex":
+            return -rotate_vectors(float(X[2]), self.sc.object.polygon.normals[pc.object.index])
+        e1, e2 = obs.vertex_edges(pc.fixed.index)
+        s = obs.normals[e1] + obs.normals[e2]
+        return s / float(np.hypot(*s))
+
+    def make_options(self, X: Pose, Sl: ContactState, Sm: ContactState) -> list[Option]:
+        """Pure motions from ``X`` (in ``Sl``) that keep ``Sl``'s contacts and stop where
+        ``Sm``'s new contact is made (the step from the closed-form root of its gap), cheapest
+        first."""
+        targets = [pc for pc in state_key(Sm) if pc not in Sl]
+        if len(targets) != 1 or targets[0].kind == "vertex-vertex":
+            return []
+        (z,) = targets
+        prims: list[Primitive] = []
+        if Sl:
+            c = state_centre(self.sc, Sl, X)
+            d = state_slide(self.sc, Sl, float(X[2]))
+            for sgn in (1.0, -1.0):
+                if c is not None:
+                    s = self.rotation_root(z, X, c, sgn)
+                    if s is not None:
+                        prims.append(Primitive("rotation", X, rotate_pose_about(X, c, sgn * s), c))
+                if d is not None:
+                    s = self.translation_root(z, X, sgn * d)
+                    if s is not None:
+                        Y = np.array([X[0] + sgn * s * d[0], X[1] + sgn * s * d[1], X[2]])
+                        prims.append(Primitive("translation", X, Y))
+        else:
+            u = -self.away(z, X)
+            s = self.translation_root(z, X, u)
+            if s is not None:
+                prims.append(
+                    Primitive("translation", X, np.array([X[0] + s * u[0], X[1] + s * u[1], X[2]]))
+                )
+        prims.sort(key=lambda p: motion_cost(p, self.radius))
+        return [[(p, Sl, Sm)] for p in prims]
+
+    def rotation_root(
+        self, z: PrincipalContact, X: Pose, c: np.ndarray, sgn: float
+    ) -> float | None:
+        """Smallest ``s`` in ``(0, pi]`` at which rotating by ``sgn s`` about ``c`` closes ``z``.
+
+        Along a rotation every vertex-edge or edge-vertex gap is ``A cos s + B sin s + C``
+        (fitted exactly from three angles); an edge-edge PC closes at its orientation.
+        """
+        if z.kind == "edge-edge":
+            s = float(wrap_angle(sgn * (edge_edge_orientation(self.sc, z) - X[2])))
+            s = s if s > 0 else s + 2 * math.pi
+            return s if s <= math.pi else None
+        P = np.array([rotate_pose_about(X, c, sgn * a) for a in (0.0, math.pi / 2, math.pi)])
+        g0, g1, g2 = pc_gaps(self.sc, z, P)
+        if g0 <= 1e-12:
+            return None
+        C = 0.5 * (g0 + g2)
+        A = 0.5 * (g0 - g2)
+        B = g1 - C
+        R = math.hypot(A, B)
+        if R < 1e-15 or abs(C) > R:
+            return None
+        phi, base = math.atan2(B, A), math.acos(-C / R)
+        roots = [(phi + base) % (2 * math.pi), (phi - base) % (2 * math.pi)]
+        roots = [r for r in roots if 1e-12 < r <= math.pi]
+        return min(roots) if roots else None
+
+    def translation_root(self, z: PrincipalContact, X: Pose, u: np.ndarray) -> float | None:
+        """Smallest ``s > 0`` at which translating by ``s u`` closes ``z`` (gaps are linear)."""
+        if (
+            z.kind == "edge-edge"
+            and abs(float(wrap_angle(X[2] - edge_edge_orientation(self.sc, z)))) > 1e-9
+        ):
+            return None
+        P = np.array([X, [X[0] + u[0], X[1] + u[1], X[2]]])
+        g0, g1 = pc_gaps(self.sc, z, P)
+        slope = g1 - g0
+        if g0 <= 1e-12 or slope >= -1e-12:
+            return None
+        s = -g0 / slope
+        return s if s <= 2.0 * self.scene_size else None
+
+    def witness(
+        self,
+        Sa: ContactState,
+        Sb: ContactState,
+        poses_a: Sequence[Pose],
+        poses_b: Sequence[Pose],
+    ) -> Connection | None:
+        """The cheapest checked transition from a pose of ``Sa`` to a pose of ``Sb``.
+
+        ``Sa`` and ``Sb`` are neighbours (one contains the other). Breaking starts from the
+        poses of the more-constrained state, making from those of the less-constrained one;
+        the connection returned goes from ``Sa`` to ``Sb`` (``None`` if no option passes).
+        """
+        poly, polys = self.sc.object.polygon, self.sc.obstacle_polygons
+        a_more = state_contains(Sa, Sb, poly, polys)
+        Sm, Sl = (Sa, Sb) if a_more else (Sb, Sa)
+        poses_m, poses_l = (poses_a, poses_b) if a_more else (poses_b, poses_a)
+        breaks = [self.break_options(np.asarray(X, float), Sm, Sl) for X in poses_m]
+        makes = [self.make_options(np.asarray(X, float), Sl, Sm) for X in poses_l]
+        groups = breaks + makes
+        best: Connection | None = None
+        for k, (opts, c) in enumerate(zip(groups, self.select(groups), strict=True)):
+            if c is None:
+                continue
+            conn = self.connection(opts[c], "break" if k < len(breaks) else "make")
+            if best is None or conn.cost < best.cost:
+                best = conn
+        if best is None:
+            return None
+        # break and make connections go from the more- (less-) constrained state's pose
+        starts_in_a = (best.kind == "break") == a_more
+        return best if starts_in_a else best.reversed()
+
+
+class _TimeoutError(Exception):
+    pass
+
+
+class _Builder:
+    def __init__(
+        self,
+        scenario: Scenario,
+        path: list[ContactState],
+        checker: ValidityChecker,
+        seed: int,
+        k: int,
+        deadline: float,
+        neighbours: int | None,
+    ) -> None:
+        self.sc = scenario
+        self.path = path
+        self.vc = checker
+        self.seed = seed
+        self.k = k
+        self.deadline = deadline
+        self.neighbours = neighbours
+        self.world = checker.world
+        self.mc = MotionChecker(scenario, self.world)
+        self.tr = Transitions(scenario, self.mc)
+        self.radius = scenario.object.polygon.radius
+        self.tol = scenario.planner.contact_tolerance
+        self.G = nx.DiGraph()
+        self.layers: list[list[int]] = [[] for _ in path]
+        self.nodes: list[_NodeData] = []
+        self.counts = OPGCounts()
+        self.blocked: int | None = None
+
+    # -------------------------------------------------------------- helpers
+    def _tick(self) -> None:
+        if time.perf_counter() > self.deadline:
+            raise _TimeoutError
+
+    def add_node(self, X: Pose, layer: int, kind: str, **extra: Any) -> tuple[int, bool]:
+        X = np.array([X[0], X[1], float(wrap_angle(X[2]))])
+        for n in self.layers[layer]:
+            if _pose_distance(self.nodes[n].X, X, self.radius) <= DUPLICATE_TOL:
+                return n, False
+        nid = len(self.nodes)
+        self.nodes.append(_NodeData(X, layer, kind, **extra))
+        self.layers[layer].append(nid)
+        self.G.add_node(nid, node=PoseNode(X, self.path[layer], layer, kind))
+        return nid, True
+
+    def add_connection(self, u: int, v: int, conn: Connection, both: bool) -> None:
+        self.G.add_edge(u, v, connection=conn, weight=conn.cost)
+        if both:
+            rev = conn.reversed()
+            self.G.add_edge(v, u, connection=rev, weight=rev.cost)
 
     # -------------------------------------------------------------- build
     def build(self) -> None:
@@ -1028,14 +1277,14 @@ class _Builder:
         Sm, Sl = self.path[more], self.path[less]
         origins_m = self._origins(more)
         origins_l = self._origins(less)
-        breaks = [self._break_options(self.nodes[n].X, Sm, Sl) for n in origins_m]
-        makes = [self._make_options(self.nodes[n].X, Sl, Sm) for n in origins_l]
+        breaks = [self.tr.break_options(self.nodes[n].X, Sm, Sl) for n in origins_m]
+        makes = [self.tr.make_options(self.nodes[n].X, Sl, Sm) for n in origins_l]
         self._tick()
-        chosen = self._select(breaks + makes)
+        chosen = self.tr.select(breaks + makes)
         for n, opts, c in zip(origins_m, breaks, chosen[: len(breaks)], strict=True):
             if c is None:
                 continue
-            conn = self._conn(opts[c], "break")
+            conn = self.tr.connection(opts[c], "break")
             extra = {}
             if not Sl:
                 extra = {"origin_state": Sm, "origin_pose": self.nodes[n].X}
@@ -1045,7 +1294,7 @@ class _Builder:
         for n, opts, c in zip(origins_l, makes, chosen[len(breaks) :], strict=True):
             if c is None:
                 continue
-            conn = self._conn(opts[c], "make")
+            conn = self.tr.connection(opts[c], "make")
             nid, new = self.add_node(conn.primitives[-1].X1, more, "transition")
             self.counts.transition += int(new)
             self._orient(n, less, nid, more, conn)
@@ -1083,148 +1332,6 @@ class _Builder:
         else:
             self.add_connection(new, origin, conn.reversed(), both=False)
 
-    def _break_options(self, X: Pose, Sm: ContactState, Sl: ContactState) -> list[Option]:
-        """Small pure motions from ``X`` (in ``Sm``) that may land in ``Sl`` (Fig. 8, step 2):
-        rotations about and slides along the contacts ``Sl`` keeps, or for the free state lifts
-        along the contact normals (and their sum)."""
-        V = self.sc.object.polygon.at(X)
-        prims: list[Primitive] = []
-        if Sl:
-            c = state_centre(self.sc, Sl, X)
-            d = state_slide(self.sc, Sl, float(X[2]))
-            for travel in BREAK_TRAVELS:
-                step = travel * self.tol
-                if c is not None:
-                    reach = float(np.max(np.hypot(*(V - c).T)))
-                    for sgn in (1.0, -1.0):
-                        prims.append(
-                            Primitive("rotation", X, rotate_pose_about(X, c, sgn * step / reach), c)
-                        )
-                if d is not None:
-                    for sgn in (1.0, -1.0):
-                        Y = np.array([X[0] + sgn * step * d[0], X[1] + sgn * step * d[1], X[2]])
-                        prims.append(Primitive("translation", X, Y))
-            prims += self._slides_to_vertex(X, Sm, Sl)
-        else:
-            dirs = [self._away(pc, X) for pc in state_key(Sm)]
-            if len(dirs) > 1:
-                s = np.sum(dirs, axis=0)
-                if float(np.hypot(*s)) > 1e-6:
-                    dirs = [s / float(np.hypot(*s)), *dirs]
-            for travel in BREAK_TRAVELS:
-                step = travel * self.tol
-                for u in dirs:
-                    Y = np.array([X[0] + step * u[0], X[1] + step * u[1], X[2]])
-                    prims.append(Primitive("translation", X, Y))
-        return [[(p, Sm, Sl)] for p in prims]
-
-    def _slides_to_vertex(self, X: Pose, Sm: ContactState, Sl: ContactState) -> list[Primitive]:
-        """Slides that keep ``Sm`` until a contact of ``Sm`` shrinks to ``Sl``'s vertex-vertex
-        contact: an object vertex sliding to the end of an obstacle edge, an object edge
-        sliding over an obstacle vertex to its end, or two edges sliding apart until only their
-        end vertices touch."""
-        d = state_slide(self.sc, Sm, float(X[2]))
-        if d is None:
-            return []
-        poly = self.sc.object.polygon
-        V = poly.at(X)
-        out = []
-        for z in state_key(Sl):
-            if z in Sm or z.kind != "vertex-vertex":
-                continue
-            holder = [w for w in Sm if pc_contains(w, z, poly, self.sc.obstacle_polygons)]
-            if len(holder) != 1:
-                continue
-            r = _obs(self.sc, z).vertices[z.fixed.index] - V[z.object.index]
-            if float(np.hypot(*r)) > 1e-12 and abs(float(d[0] * r[1] - d[1] * r[0])) <= 1e-9:
-                out.append(Primitive("translation", X, np.array([X[0] + r[0], X[1] + r[1], X[2]])))
-        return out
-
-    def _away(self, pc: PrincipalContact, X: Pose) -> np.ndarray:
-        """The direction that moves the object straight off ``pc``."""
-        obs = _obs(self.sc, pc)
-        if pc.kind in ("vertex-edge", "edge-edge"):
-            return obs.normals[pc.fixed.index].copy()
-        if pc.kind == "edge-vertex":
-            return -rotate_vectors(float(X[2]), self.sc.object.polygon.normals[pc.object.index])
-        e1, e2 = obs.vertex_edges(pc.fixed.index)
-        s = obs.normals[e1] + obs.normals[e2]
-        return s / float(np.hypot(*s))
-
-    def _make_options(self, X: Pose, Sl: ContactState, Sm: ContactState) -> list[Option]:
-        """Pure motions from ``X`` (in ``Sl``) that keep ``Sl``'s contacts and stop where
-        ``Sm``'s new contact is made (the step from the closed-form root of its gap), cheapest
-        first."""
-        targets = [pc for pc in state_key(Sm) if pc not in Sl]
-        if len(targets) != 1 or targets[0].kind == "vertex-vertex":
-            return []
-        (z,) = targets
-        prims: list[Primitive] = []
-        if Sl:
-            c = state_centre(self.sc, Sl, X)
-            d = state_slide(self.sc, Sl, float(X[2]))
-            for sgn in (1.0, -1.0):
-                if c is not None:
-                    s = self._rotation_root(z, X, c, sgn)
-                    if s is not None:
-                        prims.append(Primitive("rotation", X, rotate_pose_about(X, c, sgn * s), c))
-                if d is not None:
-                    s = self._translation_root(z, X, sgn * d)
-                    if s is not None:
-                        Y = np.array([X[0] + sgn * s * d[0], X[1] + sgn * s * d[1], X[2]])
-                        prims.append(Primitive("translation", X, Y))
-        else:
-            u = -self._away(z, X)
-            s = self._translation_root(z, X, u)
-            if s is not None:
-                prims.append(
-                    Primitive("translation", X, np.array([X[0] + s * u[0], X[1] + s * u[1], X[2]]))
-                )
-        prims.sort(key=lambda p: motion_cost(p, self.radius))
-        return [[(p, Sl, Sm)] for p in prims]
-
-    def _rotation_root(
-        self, z: PrincipalContact, X: Pose, c: np.ndarray, sgn: float
-    ) -> float | None:
-        """Smallest ``s`` in ``(0, pi]`` at which rotating by ``sgn s`` about ``c`` closes ``z``.
-
-        Along a rotation every vertex-edge or edge-vertex gap is ``A cos s + B sin s + C``
-        (fitted exactly from three angles); an edge-edge PC closes at its orientation.
-        """
-        if z.kind == "edge-edge":
-            s = float(wrap_angle(sgn * (edge_edge_orientation(self.sc, z) - X[2])))
-            s = s if s > 0 else s + 2 * math.pi
-            return s if s <= math.pi else None
-        P = np.array([rotate_pose_about(X, c, sgn * a) for a in (0.0, math.pi / 2, math.pi)])
-        g0, g1, g2 = pc_gaps(self.sc, z, P)
-        if g0 <= 1e-12:
-            return None
-        C = 0.5 * (g0 + g2)
-        A = 0.5 * (g0 - g2)
-        B = g1 - C
-        R = math.hypot(A, B)
-        if R < 1e-15 or abs(C) > R:
-            return None
-        phi, base = math.atan2(B, A), math.acos(-C / R)
-        roots = [(phi + base) % (2 * math.pi), (phi - base) % (2 * math.pi)]
-        roots = [r for r in roots if 1e-12 < r <= math.pi]
-        return min(roots) if roots else None
-
-    def _translation_root(self, z: PrincipalContact, X: Pose, u: np.ndarray) -> float | None:
-        """Smallest ``s > 0`` at which translating by ``s u`` closes ``z`` (gaps are linear)."""
-        if (
-            z.kind == "edge-edge"
-            and abs(float(wrap_angle(X[2] - edge_edge_orientation(self.sc, z)))) > 1e-9
-        ):
-            return None
-        P = np.array([X, [X[0] + u[0], X[1] + u[1], X[2]]])
-        g0, g1 = pc_gaps(self.sc, z, P)
-        slope = g1 - g0
-        if g0 <= 1e-12 or slope >= -1e-12:
-            return None
-        s = -g0 / slope
-        return s if s <= 2.0 * self.scene_size else None
-
     # -------------------------------------------------------------- in-layer connections
     def _connect_layer(self, i: int) -> None:
         S = self.path[i]
@@ -1252,10 +1359,10 @@ class _Builder:
             XA, XB = self.nodes[a].X, self.nodes[b].X
             groups.append(self._free_options(XA, XB) if not S else self._exact_options(XA, XB, S))
         self._tick()
-        for (a, b), opts, c in zip(pairs, groups, self._select(groups), strict=True):
+        for (a, b), opts, c in zip(pairs, groups, self.tr.select(groups), strict=True):
             if c is not None:
                 kind = "prehensile" if not S else "in-state"
-                self.add_connection(a, b, self._conn(opts[c], kind), both=True)
+                self.add_connection(a, b, self.tr.connection(opts[c], kind), both=True)
 
     def _near_pairs(self, ids: list[int]) -> list[tuple[int, int]]:
         P = np.array([self.nodes[n].X for n in ids])
@@ -1339,9 +1446,9 @@ class _Builder:
             P = P1
             h *= 1.5
         self._tick()
-        if self._select([[option]])[0] is None:
+        if self.tr.select([[option]])[0] is None:
             return None
-        return self._conn(option, "in-state")
+        return self.tr.connection(option, "in-state")
 
     def _zigzag_step(
         self,
@@ -1387,7 +1494,7 @@ class _Builder:
                 d = pc_slide(self.sc, pc, float(nd.X[2]))
                 if d is not None:
                     dirs += [d, -d]
-                dirs.append(self._away(pc, nd.origin_pose))
+                dirs.append(self.tr.away(pc, nd.origin_pose))
             for d in dirs:
                 opts = []
                 for frac in (1.0, 0.5, 0.25):
@@ -1396,10 +1503,10 @@ class _Builder:
                 origins.append(n)
                 groups.append(opts)
         self._tick()
-        for n, opts, c in zip(origins, groups, self._select(groups), strict=True):
+        for n, opts, c in zip(origins, groups, self.tr.select(groups), strict=True):
             if c is None:
                 continue
-            conn = self._conn(opts[c], "prehensile")
+            conn = self.tr.connection(opts[c], "prehensile")
             nid, new = self.add_node(conn.primitives[-1].X1, i, "extension")
             if new:
                 self.counts.extension += 1

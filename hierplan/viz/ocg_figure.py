@@ -117,7 +117,7 @@ def ocg_path_png(scenario: Scenario, result: ObjectContactResult, dpi: int = 150
 
 
 def run_ocg(args: argparse.Namespace) -> int:
-    """``hierplan ocg SCENARIO --out DIR [--seed N] [--no-seeds]``.
+    """``hierplan ocg SCENARIO --out DIR [--seed N] [--no-seeds] [--search robust|bfs]``.
 
     Builds the object-contact graph, prints the path and the counts, and writes ``DIR/ocg.json``
     (states with text form, PCs and witness poses, edges, pieces, path, seeds, counts) and, when
@@ -133,7 +133,7 @@ def run_ocg(args: argparse.Namespace) -> int:
         print(f"--seed must be >= 0, got {args.seed}", file=sys.stderr)
         return 2
     scenario = load_scenario(args.scenario).with_planner(random_seed=args.seed)
-    result = plan_object_contacts(scenario, use_user_seeds=not args.no_seeds)
+    result = plan_object_contacts(scenario, use_user_seeds=not args.no_seeds, search=args.search)
     print(
         f"{scenario.name}: {result.status.value}" + (f": {result.reason}" if result.reason else "")
     )
@@ -141,7 +141,8 @@ def run_ocg(args: argparse.Namespace) -> int:
         X = result.witness[state]
         print(f"  {k:2d}  {piece}  at [{X[0]:.4f}, {X[1]:.4f}, {X[2]:.4f}]")
     print(
-        f"path: {len(result.path)} states; seeds: {len(result.seeds)} ({result.seed_source}); "
+        f"path: {len(result.path)} states, cost {result.path_cost:.2f} ({result.search}); "
+        f"seeds: {len(result.seeds)} ({result.seed_source}); "
         f"states generated {result.states_generated}, valid {result.states_valid}, "
         f"pieces {result.piece_graph.number_of_nodes()}, edges {result.graph.number_of_edges()}, "
         f"IPOPT programs solved {result.programs_solved}, time {result.time_s:.2f} s"

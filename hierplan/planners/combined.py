@@ -45,6 +45,7 @@ from hierplan.planners.hierarchical import (
     _params,
     _path_text,
     _Run,
+    contact_search_tally,
     derived_seed,
     keep_failure,
     layer_links,
@@ -232,6 +233,7 @@ def plan_combined(
         return {"combined": dict(combined)}
 
     oc = None
+    witness_s0 = 0.0  # witness time inside oc.time_s
     if contact_path is None:
         run.start("object_contact", "building the object-contact graph")
         oc = plan_object_contacts(
@@ -244,6 +246,8 @@ def plan_combined(
         t = run.tally["object_contact"]
         t.attempts, t.time_s, t.programs_solved = 1, oc.time_s, oc.programs_solved
         t.nodes, t.path_nodes = oc.graph.number_of_nodes(), len(oc.path)
+        witness_s0 = 0.0 if oc.transitions is None else oc.transitions.time_s
+        contact_search_tally(run, oc, witness_s0)
         run.record(Attempt("object_contact", 0, 0, 0, bool(oc), oc.reason, oc.time_s))
         run.done(
             "object_contact",
@@ -271,6 +275,7 @@ def plan_combined(
             break
         last_path = list(cpath)
         run.tally["object_contact"].path_nodes = len(cpath)
+        contact_search_tally(run, oc, witness_s0)
         for r in range(bt.max_resamples + 1):
             if run.clock.expired():
                 return _timeout(run, "object_pose", last_path, oc, last_op, extra())

@@ -627,6 +627,7 @@ def plan_hierarchical(
 
     # ------------------------------------------------------------ object contacts
     oc = None
+    witness_s0 = 0.0  # witness time inside oc.time_s
     if contact_path is None:
         run.start("object_contact", "building the object-contact graph")
         oc = plan_object_contacts(
@@ -643,6 +644,8 @@ def plan_hierarchical(
         t.time_s = oc.time_s
         t.programs_solved = oc.programs_solved
         t.extra = {"states_generated": oc.states_generated, "edges": oc.graph.number_of_edges()}
+        witness_s0 = 0.0 if oc.transitions is None else oc.transitions.time_s
+        contact_search_tally(run, oc, witness_s0)
         run.record(Attempt("object_contact", 0, 0, 0, bool(oc), oc.reason, oc.time_s))
         run.done(
             "object_contact",
@@ -677,8 +680,8 @@ def plan_hierarchical(
         n_paths += 1
         last_path = cpath
         if ci > 0:
-            t = run.tally["object_contact"]
-            t.path_nodes = len(cpath)
+            run.tally["object_contact"].path_nodes = len(cpath)
+            contact_search_tally(run, oc, witness_s0)
         rc_fail_layer = -1  # deepest contact-path layer a robot-contact failure reached
         for r in range(bt.max_resamples + 1):
             if run.clock.expired():
@@ -835,6 +838,19 @@ def plan_hierarchical(
 
 
 _STAGE_DEPTH = {"object_contact": 0, "object_pose": 1, "robot_contact": 2}
+
+
+def contact_search_tally(run: _Run, oc: ObjectContactResult | None, witness_s0: float) -> None:
+    """Brings the object-contact tally up to date: the search for further contact paths looks
+    for transition witnesses while the planner backtracks, and that time is the stage's too
+    (``witness_s0``: the witness time already inside ``oc.time_s``)."""
+    if oc is None:
+        return
+    t = run.tally["object_contact"]
+    w = oc.transitions
+    t.time_s = oc.time_s + (0.0 if w is None else w.time_s - witness_s0)
+    if w is not None:
+        t.extra.update(edges_checked=w.checked, edges_witnessed=w.found)
 
 
 def keep_failure(current: Failure | None, new: Failure) -> Failure:

@@ -26,11 +26,14 @@ different solutions in the previous searches"), bounded by :class:`Backtracking`
 
 Infeasible motions: when the robot-contact graph has no transfer edge at all for motion ``j``
 of a pose path (no finger set stabilisable at both poses realises it, reachable or not:
-:func:`infeasible_motion`), that motion (its type and end poses,
+:func:`failed_motion`), that motion (its type and end poses,
 :func:`~hierplan.planners.object_pose.motion_key`) fails whatever precedes it. It is remembered
 for the run: later pose paths avoid the OPG edges through it (``next_path(avoid=...)``), and a
 pose path that still contains it (the first one of a resampled OPG) is skipped without running
 the robot-contact stage (``pose_paths_skipped`` in the stage's statistics; a backtrack).
+When the motion's transfers exist but the fingers reachable before it have none of them, the
+next pose paths of the same OPG avoid it (another way to it is unlikely to reach other fingers);
+later OPGs may use it again.
 
 When nothing works, the failure reported is the first one at the deepest stage reached (the
 first robot-contact failure if any robot-contact search ran); the plan file lists every attempt.
@@ -436,14 +439,16 @@ def robot_failure_layer(op: ObjectPoseResult, rc: RobotContactResult) -> int:
     return op.path[min(far + 1, n - 1)].layer
 
 
-def infeasible_motion(op: ObjectPoseResult, rc: RobotContactResult) -> int | None:
-    """The motion of ``op``'s pose path where ``rc`` failed, if no finger set realises it.
+def failed_motion(op: ObjectPoseResult, rc: RobotContactResult) -> tuple[int, bool] | None:
+    """The motion of ``op``'s pose path where ``rc`` failed, and whether no finger set at all
+    realises it.
 
-    From the RCG's start node the reachable nodes end at some pose ``j``; when the RCG has no
-    transfer edge at all from pose ``j`` to ``j + 1`` (the RCG tests every finger set
-    stabilisable at both poses, reachable or not), motion ``j`` fails for any fingers, whatever
-    came before it. ``None`` when the failure is elsewhere (the goal reached but not released,
-    or transfers that exist but cannot be reached).
+    From the RCG's start node the reachable nodes end at some pose ``j``: motion ``j`` (to pose
+    ``j + 1``) could not be made. When the RCG has no transfer edge at all from pose ``j`` to
+    ``j + 1`` (the RCG tests every finger set stabilisable at both poses, reachable or not), it
+    fails for any fingers, whatever came before it (``True``); otherwise its transfers exist
+    but the fingers reachable at pose ``j`` have none of them (``False``). ``None`` when the
+    goal pose was reached but not with the fingers released, or the RCG has no start node.
     """
     import networkx as nx
 
@@ -454,9 +459,9 @@ def infeasible_motion(op: ObjectPoseResult, rc: RobotContactResult) -> int | Non
         return None
     reach = nx.descendants(G, starts[0]) | {starts[0]}
     far = max(j for j, _ in reach)
-    if far >= n - 1 or any(u[0] == far and v[0] == far + 1 for u, v in G.edges):
+    if far >= n - 1:
         return None
-    return far
+    return far, not any(u[0] == far and v[0] == far + 1 for u, v in G.edges)
 
 
 def first_bad_motion(op: ObjectPoseResult, keys: set[tuple]) -> int | None:
@@ -734,6 +739,7 @@ def plan_hierarchical(
                 break  # the pose stage failed: next contact path
             # ------------------------------------------ robot contacts on pose paths
             k = 0  # pose paths given to the robot-contact stage from this OPG
+            tried_motions: set[tuple] = set()  # where the robot contacts stopped, in this OPG
             while True:
                 bad = first_bad_motion(op, bad_motions)
                 if bad is not None:
@@ -798,14 +804,16 @@ def plan_hierarchical(
                     ),
                 )
                 rc_fail_layer = max(rc_fail_layer, robot_failure_layer(op, rc))
-                j_bad = infeasible_motion(op, rc)
-                if j_bad is not None:
-                    bad_motions.add(motion_key(op.motions[j_bad]))
+                stop = failed_motion(op, rc)
+                if stop is not None:
+                    key = motion_key(op.motions[stop[0]])
+                    # no fingers at all: avoided from now on; else: in this graph's next paths
+                    (bad_motions if stop[1] else tried_motions).add(key)
                 run.backtracks += 1
                 k += 1
                 if k >= bt.max_pose_paths:
                     break
-                nxt = op.next_path(op.edges_through(bad_motions))
+                nxt = op.next_path(op.edges_through(bad_motions | tried_motions))
                 run.tally["object_pose"].time_s += nxt.time_s
                 if not nxt:
                     break

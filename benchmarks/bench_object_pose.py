@@ -6,7 +6,7 @@ Two kinds of contact paths per scenario:
   Fig. 9 (stand, tilt on the corner, lean on the block, balance on its corner, lie on it, tip
   over its far corner, touch the table, leave the block, lie on the table), for ``shelf``
   against-the-wall -> on the shelf -> free -> on the table;
-* ``ocg``: the object-contact planner's paths, shortest first, skipping those through a
+* ``ocg``: the object-contact planner's paths, best first, skipping those through a
   transition an earlier OPG found blocked (:func:`plan_over_contact_paths`); its row reports the
   OPG of the first contact path that has a pose path.
 

@@ -452,6 +452,32 @@ def grasp_squeeze(X: Pose, contacts: list[ObjectContact | None], force: float) -
     return out
 
 
+def antipodal(X: Pose, contacts: list[ObjectContact | None], mu: float) -> bool:
+    """Whether exactly two fingers touch and the line joining their contacts lies inside both
+    friction cones (angle to each inward normal at most ``atan(mu)``), so that squeezing along it
+    cannot make either finger slip.
+
+    >>> n_l, n_r = np.array([-1.0, 0.0]), np.array([1.0, 0.0])
+    >>> a = ObjectContact(3, 0.0, np.array([-0.1, 0.0]), n_l, np.zeros(2))
+    >>> b = ObjectContact(1, 0.0, np.array([0.1, 0.02]), n_r, np.zeros(2))
+    >>> antipodal(np.zeros(3), [a, b], 0.5), antipodal(np.zeros(3), [a, None], 0.5)
+    (True, False)
+    """
+    on = [c for c in contacts if c is not None]
+    if len(on) != 2:
+        return False
+    a, b = on
+    p_a, p_b = transform_points(X, a.p_O), transform_points(X, b.p_O)
+    d = p_b - p_a
+    n = float(np.hypot(*d))
+    if n == 0.0:
+        return False
+    cos_limit = 1.0 / float(np.hypot(1.0, mu))
+    in_a = -rotate_vectors(X[2], a.n_O)
+    in_b = -rotate_vectors(X[2], b.n_O)
+    return float(d @ in_a) / n >= cos_limit and float(-d @ in_b) / n >= cos_limit
+
+
 def hold_point(X: Pose, c: ObjectContact, rho: float, delta: float) -> np.ndarray:
     """Where a finger holding contact ``c`` with its planned force is commanded:
     ``X * (c_O + rho n_O) + delta f``."""
@@ -586,7 +612,6 @@ class ExecutorState:
         contacts: the contact each finger holds (or ``None``).
         parks: where each off-object finger waits.
         routes: per finger, the timed paths of the current phase (empty: hold).
-        hold_force: per finger, which step's force it holds with.
         done: the plan has been executed.
         timeouts: indices of transfer steps that ended by timeout.
         step_times: ``(step index, start time, end time)`` of finished steps.
@@ -758,7 +783,10 @@ class PlanController(LeafSystem):
                 P[i], V[i] = path.at(t)
                 continue
             old, new = ex.contacts[i], st.fingers[i]
-            c = new if (new is not None and (old is None or old.same_point(new))) else old
+            # Until the arriving fingers are in place (phase 0) a finger that stays holds with
+            # the previous step's force, which balanced the object without them; from phase 1
+            # every finger of the step holds with the step's force.
+            c = old if old is not None else None
             if ex.phase == 1 and new is not None:
                 c = new
             if c is None:
@@ -785,12 +813,18 @@ class PlanController(LeafSystem):
         else:
             X_cmd = m.pose_at(min(max(s_meas, 0.0), 1.0))
         contacts = [c for c in st.fingers if c is not None]
+        mu = self.scenario.robot.friction
         squeeze = grasp_squeeze(X_cmd, list(st.fingers), self.params.squeeze)
+        if m.type != "prehensile" and not antipodal(X_meas, list(st.fingers), mu):
+            squeeze = [np.zeros(2) for _ in st.fingers]
         # off the path: back towards the planned pose at the measured progress (capped); ahead
         # of the schedule: back along the motion by at most ``lead`` at the contacts
         X_corr = capped_correction(X_meas, X_cmd, [c.p_O for c in contacts], self.params.correction)
         if s_ref < s_meas and m.type != "prehensile":
-            X_corr = advance_pose(m, X_corr, max(s_ref - s_meas, -ds))
+            # the pull-back fades over the last ``lead`` of the motion: an object that reached
+            # the end early is held there, not moved back to the schedule
+            fade_end = float(np.clip((1.0 - s_meas) / ds, 0.0, 1.0))
+            X_corr = advance_pose(m, X_corr, fade_end * max(s_ref - s_meas, -ds))
         e = s_ref - s_meas
         e_d = float(np.clip(e * st.contact_travel, -self.params.lead, self.params.lead))
         P = np.zeros((self.num_fingers, 2))
@@ -808,20 +842,23 @@ class PlanController(LeafSystem):
             f_W = rotate_vectors(X_meas[2], c.f_O)
             mag = float(np.hypot(*f_W))
             u = f_W / mag if mag > 0 else rotate_vectors(X_meas[2], -c.n_O)
+            n_W = rotate_vectors(X_meas[2], c.n_O)
+            dc = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), 1.0)
+            dc_n = float(np.hypot(*dc))
+            w = dc / dc_n if dc_n > 0 else np.zeros(2)
+            f_along = float(f_W @ w) * w  # the part that does work on the motion
+            f_across = f_W - f_along  # support against gravity, grip: always applied
             sign = st.push_sign[i]
             if sign > 0:
-                drive = (self.delta * mag + max(e_d, 0.0)) * u
-                if e_d < 0:
-                    drive = max(0.0, 1.0 + e_d / self.params.lead) * self.delta * f_W
-            elif sign < 0:
+                drive = self.delta * f_W + max(e_d, 0.0) * u
+                if e_d < 0:  # ahead of the schedule: the push along the motion fades
+                    fade = max(0.0, 1.0 + e_d / self.params.lead)
+                    drive = self.delta * (f_across + fade * f_along)
+            elif sign < 0:  # the force opposes the motion: the finger detaches slightly
                 drive = -self.params.backoff * u
             else:
                 drive = np.zeros(2)
-            P[i] = base + friction_cone_clip(
-                drive + correction,
-                rotate_vectors(X_meas[2], c.n_O),
-                self.scenario.robot.friction,
-            )
+            P[i] = base + friction_cone_clip(drive + correction + self.delta * squeeze[i], n_W, mu)
         return P, V, s_ref, s_meas
 
     def _transfer_done(
@@ -870,6 +907,7 @@ class PlanController(LeafSystem):
                 if not self._transfer_done(ex, t, X_meas, s_ref, s_meas):
                     break
                 ex.X_hold = X_meas.copy()
+                ex.contacts = list(st.fingers)  # same points, the transfer's forces
             else:
                 if t < ex.t_phase_end:
                     P, V = self._transit_targets(ex, t)
@@ -919,6 +957,7 @@ __all__ = [
     "ExecutorState",
     "ObjectContact",
     "PlanController",
+    "antipodal",
     "ResolvedStep",
     "advance_pose",
     "arrive_route",

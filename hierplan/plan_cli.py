@@ -116,6 +116,13 @@ def add_plan_arguments(p: argparse.ArgumentParser) -> None:
         help="contact-state paths tried while backtracking (default: 200)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress, only the summary")
+    p.add_argument(
+        "--simulate",
+        action="store_true",
+        help="then execute the plan in the simulated plant as 'hierplan simulate' does "
+        "(DIR/execution.json, execution.html, plan.html, keyframes.png, trajectory.png); "
+        "exit 0 only if a plan is found and its execution ends within tolerance of the goal",
+    )
 
 
 class TerminalProgress:
@@ -237,7 +244,8 @@ def summary_table(result) -> str:  # noqa: ANN001 - a PlanResult
 
 
 def run_plan(args: argparse.Namespace) -> int:
-    """``hierplan plan SCENARIO --out DIR``: plans and writes ``DIR/plan.json``."""
+    """``hierplan plan SCENARIO --out DIR``: plans and writes ``DIR/plan.json`` (with
+    ``--simulate``, then executes it: see :func:`hierplan.execution.run.simulate_to_dir`)."""
     from dataclasses import replace
 
     from hierplan.plan import write_plan
@@ -263,7 +271,24 @@ def run_plan(args: argparse.Namespace) -> int:
     finally:
         if progress is not None:
             progress.close()
-    path = write_plan(args.out / "plan.json", result.to_plan_file())
+    plan_file = result.to_plan_file()
+    path = write_plan(args.out / "plan.json", plan_file)
     print(summary_table(result))
     print(f"wrote {path}")
-    return EXIT_OK if result else EXIT_FAILURE
+    if not result:
+        return EXIT_FAILURE
+    if getattr(args, "simulate", False):
+        return _simulate_plan(scenario, plan_file, args.out, str(path))
+    return EXIT_OK
+
+
+def _simulate_plan(scenario, plan_file, out, source: str) -> int:  # noqa: ANN001
+    """Executes a freshly planned plan (``plan --simulate``); 0 within tolerance, else 1."""
+    from hierplan.execution.plan_reader import plan_from_file
+    from hierplan.execution.run import simulate_to_dir
+
+    outputs = simulate_to_dir(scenario, plan_from_file(plan_file, source), out)
+    print(outputs.result.summary())
+    for p in outputs.files.values():
+        print(f"wrote {p}")
+    return EXIT_OK if outputs.result.success else EXIT_FAILURE

@@ -1,7 +1,9 @@
 """``hierplan simulate``: run a plan file in the plant and write the report and recordings.
 
 Outputs in ``DIR``: ``execution.json`` (:meth:`ExecutionResult.to_dict`), ``execution.html`` (the
-simulation) and ``plan.html`` (the plan played back); ``--no-html`` skips the two recordings.
+simulation), ``plan.html`` (the plan played back), ``keyframes.png`` (key frames of the plan, as
+the paper's Figs. 9-10) and ``trajectory.png`` (planned vs executed object trajectory);
+``--no-html`` skips the two recordings.
 Exit codes: 0 when the object ends within tolerance of the goal, 1 when it does not, 2 for a
 malformed scenario or plan file (or a plan for another scenario, or an unsuccessful plan).
 
@@ -18,6 +20,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 
+def _time_step(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not 0 < value <= 0.05:
+        raise argparse.ArgumentTypeError(f"must lie in (0, 0.05] seconds, got {text}")
+    return value
+
+
 def add_simulate_arguments(p: argparse.ArgumentParser) -> None:
     """The arguments of ``hierplan simulate``."""
     p.add_argument("scenario", type=Path, metavar="SCENARIO", help="scenario YAML file")
@@ -29,6 +41,18 @@ def add_simulate_arguments(p: argparse.ArgumentParser) -> None:
         help="show the simulation live in Meshcat (prints the URL) at real-time speed",
     )
     p.add_argument("--no-html", action="store_true", help="do not write the HTML recordings")
+    p.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="do not write keyframes.png and trajectory.png",
+    )
+    p.add_argument(
+        "--time-step",
+        type=_time_step,
+        default=None,
+        metavar="S",
+        help="plant time step in seconds (default: 0.002)",
+    )
     p.add_argument(
         "--position-tolerance",
         type=float,
@@ -51,7 +75,8 @@ class SimulationOutputs:
 
     Attributes:
         result: the execution result.
-        files: the files written, by name (``execution.json``, ``execution.html``, ``plan.html``).
+        files: the files written, by name (``execution.json``, ``execution.html``, ``plan.html``,
+            ``keyframes.png``, ``trajectory.png``).
     """
 
     result: object
@@ -64,10 +89,14 @@ def simulate_to_dir(
     out: Path,
     *,
     html: bool = True,
+    figures: bool = True,
     meshcat=None,  # noqa: ANN001 - pydrake.geometry.Meshcat for live viewing
     params=None,  # noqa: ANN001 - hierplan.execution.simulate.SimulationParams
+    plant_params=None,  # noqa: ANN001 - hierplan.execution.plant.PlantParams
+    controller_params=None,  # noqa: ANN001 - hierplan.execution.controller.ControllerParams
 ) -> SimulationOutputs:
-    """Simulates ``plan`` and writes ``execution.json`` and (``html``) the two recordings.
+    """Simulates ``plan`` and writes ``execution.json``, (``html``) the two recordings and
+    (``figures``) ``keyframes.png`` and ``trajectory.png``.
 
     With ``meshcat`` the simulation is shown live, paced to real time.
 
@@ -86,14 +115,34 @@ def simulate_to_dir(
 
         hook = add_live_view(meshcat, scenario)
         params = replace(params, realtime_rate=1.0)
-    result = simulate(scenario, plan, params=params, add_systems=hook)
+    result = simulate(
+        scenario,
+        plan,
+        plant_params=plant_params,
+        controller_params=controller_params,
+        params=params,
+        add_systems=hook,
+    )
     files = {"execution.json": write_json_atomic(Path(out) / "execution.json", result.to_dict())}
     if html:
         from hierplan.viz.recording import record_execution, record_plan
 
         files["execution.html"] = record_execution(scenario, result, Path(out) / "execution.html")
-        files["plan.html"] = record_plan(scenario, plan, Path(out) / "plan.html")
+        files["plan.html"] = record_plan(scenario, plan, Path(out) / "plan.html", controller_params)
+    if figures:
+        from hierplan.viz.keyframes import write_figures
+
+        files.update(write_figures(scenario, plan, result, out, params=controller_params))
     return SimulationOutputs(result, files)
+
+
+def plant_params_from(args: argparse.Namespace):  # noqa: ANN201 - PlantParams or None
+    """``PlantParams`` with ``--time-step`` applied (``None``: the defaults)."""
+    if getattr(args, "time_step", None) is None:
+        return None
+    from hierplan.execution.plant import PlantParams
+
+    return PlantParams(time_step=args.time_step)
 
 
 def run_simulate(args: argparse.Namespace) -> int:
@@ -127,7 +176,14 @@ def run_simulate(args: argparse.Namespace) -> int:
             angle_tolerance=math.radians(args.angle_tolerance),
         )
         out = simulate_to_dir(
-            scenario, plan, args.out, html=not args.no_html, meshcat=meshcat, params=params
+            scenario,
+            plan,
+            args.out,
+            html=not args.no_html,
+            figures=not args.no_figures,
+            meshcat=meshcat,
+            params=params,
+            plant_params=plant_params_from(args),
         )
     except PlanFileError as exc:
         for f, m in exc.problems:

@@ -5,7 +5,9 @@
 short settling time has passed (or a time limit), and returns an :class:`ExecutionResult`.
 
 Success means the object ends within ``position_tolerance`` (default 1 cm) and
-``angle_tolerance`` (default 5 degrees) of the goal. The result also reports whether the object
+``angle_tolerance`` (default 5 degrees) of the goal. When the plant's discrete contact solver
+fails to converge the run stops there and is unsuccessful, with the solver's message as reason
+(an outcome, not an exception). The result also reports whether the object
 passed through the planned contact-state sequence: the states detected on the simulated poses
 (:func:`hierplan.contacts.detect_contact_state` with ``state_tolerance``, default 3 mm, larger
 than the planner's because simulated contacts are compliant and the object rocks slightly)
@@ -428,18 +430,24 @@ def simulate(
     wall0 = time.perf_counter()
     sim.Initialize()
     t_done = None
+    failure = ""
     while ctx.get_time() < limit - 1e-9:
-        sim.AdvanceTo(min(limit, ctx.get_time() + chunk))
+        try:
+            sim.AdvanceTo(min(limit, ctx.get_time() + chunk))
+        except RuntimeError as exc:  # the discrete contact solver did not converge
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            failure = f"the simulation stopped at t = {ctx.get_time():.2f} s: {first}"
+            break
         if t_done is None and ctrl.executor_state(cctx).done:
             t_done = ctx.get_time()
         if t_done is not None and ctx.get_time() >= t_done + params.final_settle - 1e-9:
             break
     wall = time.perf_counter() - wall0
     ex = ctrl.executor_state(cctx)
-    return _judge(scenario, plan, setup, params, ctx.get_time(), wall, ex)
+    return _judge(scenario, plan, setup, params, ctx.get_time(), wall, ex, failure)
 
 
-def _judge(scenario, plan, setup, params, t_end, wall, ex) -> ExecutionResult:  # noqa: ANN001
+def _judge(scenario, plan, setup, params, t_end, wall, ex, failure="") -> ExecutionResult:  # noqa: ANN001
     h, ctrl = setup.handles, setup.controller
     ctx = setup.simulator.get_context()
     slog = setup.state_log.FindLog(ctx)
@@ -487,9 +495,11 @@ def _judge(scenario, plan, setup, params, t_end, wall, ex) -> ExecutionResult:  
     ]
     peaks = [float(np.max(v)) for v in smooth]
     impulsive = [float(np.max(raw[:, i])) for i in range(n)]
-    success = pos_err <= params.position_tolerance and ang_err <= params.angle_tolerance
-    reasons = []
-    if not success:
+    success = (
+        not failure and pos_err <= params.position_tolerance and ang_err <= params.angle_tolerance
+    )
+    reasons = [failure] if failure else []
+    if not (pos_err <= params.position_tolerance and ang_err <= params.angle_tolerance):
         reasons.append(
             f"final pose is {pos_err * 1000:.1f} mm and {math.degrees(ang_err):.2f} deg "
             "from the goal"

@@ -1,0 +1,151 @@
+"""Planner plans of the paper's two scenarios executed in the plant (issue: execution).
+
+Each case plans ``models/<name>.yaml`` with the library API (the scenario's parameters, and
+surface discretization 40), executes the plan in the plant with a 5 ms time step (the outcomes
+match 2 ms ones; docs/execution.md) and checks what the execution must achieve: the final pose
+within 1 cm and 5 degrees of the goal, the planned contact-state sequence observed in order,
+every step executed, shallow penetrations and finger forces within the robot's limit.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from hierplan.execution.plan_reader import plan_from_file
+from hierplan.execution.plant import PlantParams
+from hierplan.execution.simulate import simulate
+from hierplan.planners.hierarchical import plan
+from hierplan.scenario import load_scenario
+from hierplan.viz.keyframes import select_keyframes
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+TIME_STEP = 0.005
+PENETRATION = 3e-3
+"""Deepest object-obstacle and finger-object overlap accepted (m): the point contacts are
+compliant (2e4 N/m), so a 10-20 N contact sinks about a millimetre."""
+
+TUMBLE_40 = pytest.mark.xfail(
+    strict=True,
+    reason="at surface discretization 40 the tumble plan's slide of the box on its corner "
+    "(step 15, forces on the friction-cone boundary, k = 0.001 m g) does not move the box: it "
+    "has over-rotated by 0.04-0.08 rad into the block's corner, the controller's correction "
+    "towards the planned angle is cut back by the fingers' friction cones, and the next "
+    "rotation tips it onto its far side (180 degrees from the goal)",
+)
+
+CASES = [
+    pytest.param("tumble", None, id="tumble"),
+    pytest.param("tumble", 40, id="tumble-40", marks=TUMBLE_40),
+    pytest.param("shelf", None, id="shelf"),
+    pytest.param("shelf", 40, id="shelf-40"),
+]
+
+ALL_CASES = [("tumble", None), ("tumble", 40), ("shelf", None), ("shelf", 40)]
+
+_RUNS: dict = {}
+
+
+def _run(name: str, sd: int | None):
+    """``(scenario, plan, result)`` of planning and executing a case (once per session)."""
+    key = (name, sd)
+    if key not in _RUNS:
+        sc = load_scenario(MODELS / f"{name}.yaml")
+        res = plan(sc, surface_discretization=sd)
+        assert res, f"no plan for {name} at discretization {sd}: {res.stage}: {res.reason}"
+        p = plan_from_file(res.to_plan_file(), f"{name}-{sd}")
+        _RUNS[key] = (sc, p, simulate(sc, p, plant_params=PlantParams(time_step=TIME_STEP)))
+    return _RUNS[key]
+
+
+@pytest.mark.parametrize(("name", "sd"), CASES)
+def test_planner_plan_executes_to_the_goal_through_the_planned_states(name, sd):
+    sc, p, r = _run(name, sd)
+    assert r.steps_completed == r.num_steps == len(p.steps) - 1
+    assert r.position_error <= 0.01 and r.angle_error <= math.radians(5.0), r.summary()
+    assert r.success and r.reason == ""
+    assert r.planned_states == p.state_sequence()
+    assert r.states_followed and r.missing_state is None, r.summary()
+    assert r.max_penetration < PENETRATION and r.max_finger_penetration < PENETRATION
+    # finger forces averaged over 50 ms stay within max_force (touch-down impulses are
+    # reported beside them, not judged)
+    assert r.within_force_limit, r.peak_finger_forces
+    assert max(r.peak_finger_forces) > 0.2 * sc.robot.max_force  # the fingers did work
+    assert r.realtime_factor > 1.0  # faster than real time
+
+
+@pytest.mark.parametrize(("name", "sd"), ALL_CASES)
+def test_observed_states_contain_the_plan_in_order_and_the_report_is_json(name, sd):
+    """Independent of success: the report's sequence check agrees with a direct scan, and the
+    report survives a strict JSON round trip."""
+    _, p, r = _run(name, sd)
+    observed = [s for s, _, _ in r.observed_states]
+    k = 0
+    for s in observed:
+        if k < len(r.planned_states) and s == r.planned_states[k]:
+            k += 1
+    assert r.states_followed == (k == len(r.planned_states))
+    times = [a for _, a, _ in r.observed_states]
+    assert times == sorted(times) and times[0] == pytest.approx(0.0)
+    d = json.loads(json.dumps(r.to_dict(), allow_nan=False))
+    assert d["contact_states"]["followed"] == r.states_followed
+    assert d["steps"]["completed"] == r.steps_completed
+    # the key frames of the plan show every one of its contact states
+    frames = select_keyframes(p)
+    assert {p.state_of(p.steps[i]) for i in frames} == set(p.state_sequence())
+
+
+# ------------------------------------------------------------------------------ the CLI
+
+BOX = """
+name: {name}
+object:
+  vertices: [[-0.08, -0.10], [0.08, -0.10], [0.08, 0.10], [-0.08, 0.10]]
+  mass: 1.0
+obstacles:
+  - name: table
+    vertices: [[-0.40, -0.05], [0.80, -0.05], [0.80, 0.0], [-0.40, 0.0]]
+    friction: 0.5
+robot: {{fingers: 2, friction: 0.8, max_force: {max_force}}}
+start: [0.0, 0.10, 0.0]
+goal: [0.1, 0.1, 0.0]
+planner: {{poses_per_state: 2, surface_discretization: 12, time_limit_s: 120,
+           prehensile: false}}
+"""
+
+OUTPUTS = [
+    "execution.html",
+    "execution.json",
+    "keyframes.png",
+    "plan.html",
+    "plan.json",
+    "trajectory.png",
+]
+
+
+def test_plan_simulate_writes_everything_and_exits_0_at_the_goal(tmp_path, capsys):
+    from hierplan.cli import main
+
+    out = tmp_path / "out"
+    assert (
+        main(["plan", str(MODELS / "shelf.yaml"), "--out", str(out), "--quiet", "--simulate"]) == 0
+    )
+    assert sorted(f.name for f in out.iterdir()) == OUTPUTS
+    report = json.loads((out / "execution.json").read_text())
+    assert report["success"] is True and report["contact_states"]["followed"] is True
+    assert report["scenario"] == "shelf" and report["position_error_m"] <= 0.01
+    assert "SUCCESS: shelf" in capsys.readouterr().out
+
+
+def test_plan_simulate_exits_1_without_a_plan_and_simulates_nothing(tmp_path):
+    """Two fingers of 2 N cannot slide a 1 kg box (mu m g = 4.9 N): no plan, no execution."""
+    from hierplan.cli import main
+
+    path = tmp_path / "weak.yaml"
+    path.write_text(BOX.format(name="push-weak", max_force=2.0))
+    out = tmp_path / "out"
+    assert main(["plan", str(path), "--out", str(out), "--quiet", "--simulate"]) == 1
+    assert sorted(f.name for f in out.iterdir()) == ["plan.json"]

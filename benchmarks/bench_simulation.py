@@ -1,12 +1,18 @@
 """Simulation speed: simulated seconds per wall-clock second of plan execution in the plant.
 
 Runs the hand-made plans of :mod:`hierplan.execution.handmade` (a push, a tilt and back, a
-90-degree tumble) and any ``--plan SCENARIO PLAN`` pairs (e.g. planner output for
-``models/tumble.yaml``), for several plant time steps and contact models, and prints one row per
-run: outcome, final pose error, simulated and wall-clock time and their ratio.
+90-degree tumble), any ``--plan SCENARIO PLAN`` pairs (e.g. planner output for
+``models/tumble.yaml``) and, with ``--plan-scenario SCENARIO``, the plans the hierarchical
+planner makes for that scenario now (its own parameters, and with ``--discretizations`` other
+surface discretizations), for several plant time steps and contact models, and prints one row
+per run: outcome, final pose error, whether the planned contact states were followed, simulated
+and wall-clock time and their ratio.
 
     python benchmarks/bench_simulation.py
     python benchmarks/bench_simulation.py --plan models/tumble.yaml out/plan.json --repeat 3
+    python benchmarks/bench_simulation.py --no-handmade --contact-models point \
+        --plan-scenario models/tumble.yaml --plan-scenario models/shelf.yaml \
+        --discretizations 12 40 --time-steps 0.002 0.005
 """
 
 from __future__ import annotations
@@ -18,22 +24,39 @@ from dataclasses import replace
 from pathlib import Path
 
 
-def _cases(extra: list[tuple[str, str]]) -> list[tuple[str, object, object]]:
+def _cases(
+    extra: list[tuple[str, str]],
+    scenarios: list[str],
+    discretizations: list[int],
+    handmade_plans: bool,
+) -> list[tuple[str, object, object]]:
     from hierplan.execution import handmade
-    from hierplan.execution.plan_reader import parse_plan, read_plan
+    from hierplan.execution.plan_reader import parse_plan, plan_from_file, read_plan
+    from hierplan.planners.hierarchical import plan
     from hierplan.scenario import load_scenario
 
     out = []
-    for name, make_sc, make_plan in (
-        ("push", handmade.push_scenario, handmade.push_plan),
-        ("tilt", handmade.tilt_scenario, handmade.tilt_plan),
-        ("tumble90", handmade.tumble90_scenario, handmade.tumble90_plan),
-    ):
-        sc = make_sc()
-        out.append((name, sc, parse_plan(make_plan(sc), f"{name} (hand-made)")))
+    if handmade_plans:
+        for name, make_sc, make_plan in (
+            ("push", handmade.push_scenario, handmade.push_plan),
+            ("tilt", handmade.tilt_scenario, handmade.tilt_plan),
+            ("tumble90", handmade.tumble90_scenario, handmade.tumble90_plan),
+        ):
+            sc = make_sc()
+            out.append((name, sc, parse_plan(make_plan(sc), f"{name} (hand-made)")))
     for sc_path, plan_path in extra:
         sc = load_scenario(sc_path)
         out.append((Path(plan_path).parent.name or sc.name, sc, read_plan(plan_path)))
+    for sc_path in scenarios:
+        sc = load_scenario(sc_path)
+        for sd in discretizations or [None]:
+            res = plan(sc, surface_discretization=sd)
+            label = f"{sc.name}-{res.params.surface_discretization}"
+            if not res:
+                print(f"# {label}: no plan ({res.stage}: {res.reason})")
+                continue
+            print(f"# {label}: {len(res.robot_contact.steps)} steps planned in {res.time_s:.1f} s")
+            out.append((label, sc, plan_from_file(res.to_plan_file(), label)))
     return out
 
 
@@ -62,6 +85,22 @@ def main(argv: list[str] | None = None) -> int:
         choices=["point", "hydroelastic"],
         help="contact models to try (default: both)",
     )
+    parser.add_argument(
+        "--plan-scenario",
+        action="append",
+        default=[],
+        metavar="SCENARIO",
+        help="plan this scenario with the hierarchical planner and run the plan (repeatable)",
+    )
+    parser.add_argument(
+        "--discretizations",
+        type=int,
+        nargs="+",
+        default=[],
+        metavar="N",
+        help="surface discretizations for --plan-scenario (default: the scenario's)",
+    )
+    parser.add_argument("--no-handmade", action="store_true", help="leave out the hand-made plans")
     parser.add_argument("--repeat", type=int, default=1, help="runs per row; the best is shown")
     args = parser.parse_args(argv)
 
@@ -71,11 +110,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# {platform.processor() or platform.machine()}, Python {platform.python_version()}")
     header = (
         f"{'case':<10} {'dt ms':>5} {'contact':<12} {'ok':<3} {'err mm':>7} {'err deg':>7} "
-        f"{'sim s':>6} {'wall s':>7} {'sim/wall':>8}"
+        f"{'states':<7} {'sim s':>6} {'wall s':>7} {'sim/wall':>8}"
     )
     print(header)
     print("-" * len(header))
-    for name, sc, plan in _cases(args.plan):
+    cases = _cases(args.plan, args.plan_scenario, args.discretizations, not args.no_handmade)
+    for name, sc, plan in cases:
         for model in args.contact_models:
             for dt in args.time_steps:
                 params = replace(PlantParams(), time_step=dt, contact_model=model)
@@ -85,10 +125,12 @@ def main(argv: list[str] | None = None) -> int:
                     if best is None or r.wall_time < best.wall_time:
                         best = r
                 ok = "yes" if best.success else "NO"
+                followed = "yes" if best.states_followed else "NO"
                 print(
                     f"{name:<10} {1000 * dt:>5.1f} {model:<12} {ok:<3} "
                     f"{1000 * best.position_error:>7.2f} {math.degrees(best.angle_error):>7.2f} "
-                    f"{best.sim_time:>6.2f} {best.wall_time:>7.2f} {best.realtime_factor:>8.1f}",
+                    f"{followed:<7} {best.sim_time:>6.2f} {best.wall_time:>7.2f} "
+                    f"{best.realtime_factor:>8.1f}",
                     flush=True,
                 )
     return 0

@@ -11,17 +11,23 @@ Transfer (``X_{k-1} -> X_k`` by a translation, a rotation about ``pivot`` or a p
     contact travels over the step). For finger ``i`` with object-frame contact ``c_i``, outward
     normal ``n_i``, planned force ``f_i`` (turned with the object) and planned contact velocity
     ``dc_i``, the target is the contact of the *measured* pose one finger radius ``rho`` out,
-    ``X_meas * (c_i + rho n_i)``, plus an offset ``o_i = drive_i + correction_i``:
+    ``X_meas * (c_i + rho n_i)``, plus an offset ``o_i = drive_i + correction_i + squeeze_i``:
 
     - ``drive_i`` follows the paper's ``dr = sign(dc . f) delta f``: when ``dc_i . f_i > 0`` the
       finger pushes along its force, ``(delta |f_i| + max(e_d, 0)) f_i / |f_i|`` (harder when
-      the object lags; scaled down to nothing as it runs ``lead`` ahead); when
+      the object lags); as the object runs up to ``lead`` ahead, the part of ``f_i`` along the
+      contact's motion ``w_i`` fades to nothing, ``delta (f_i - (1 - a) (f_i . w_i) w_i)`` with
+      ``a = 1 + e_d / lead``, while the part across it (support, grip) stays; when
       ``dc_i . f_i < 0`` it is slightly detached, ``-backoff f_i / |f_i|``; otherwise 0.
     - ``correction_i`` moves the contact towards the planned pose at the measured progress,
       ``X(s_meas)`` (drift off the path: a turned box during a translation, a slipped pivot),
       by at most ``correction`` metres at the contacts, and, when the object runs ahead of the
-      schedule, back along the motion by at most ``lead``: a finger that backed off then
-      catches the object.
+      schedule, back along the motion by at most ``lead``, fading over the last ``lead`` of the
+      motion (an object that reached the end early is held there): a finger that backed off
+      then catches the object.
+    - ``squeeze_i``: when exactly two fingers touch and the line joining their contacts lies in
+      both friction cones (:func:`antipodal`), ``delta`` times ``squeeze`` newtons towards the
+      other contact (:func:`grasp_squeeze`; no net wrench, more friction margin).
 
     ``o_i`` is clipped into the friction cone (tangential part at most ``mu`` times the inward
     normal part) so that the PD force does not make the finger slip. A prehensile move tracks
@@ -32,8 +38,10 @@ Transfer (``X_{k-1} -> X_k`` by a translation, a rotation about ``pivot`` or a p
     ``timeout_factor * T_k + timeout_margin``.
 
 Transit (the object stays at ``X_k``; fingers are added, removed or moved).
-    Contacts are mapped through the pose measured when the step begins. First every arriving
-    finger travels around the object (:mod:`hierplan.execution.routes`) to ``clearance`` off its
+    Contacts are mapped through the pose measured when the step begins. Until the arriving
+    fingers are in place, a finger that stays holds with the previous step's force (every step
+    records its contacts with their forces, transfers included); from then on with the transit's.
+    First every arriving finger travels around the object (:mod:`hierplan.execution.routes`) to ``clearance`` off its
     contact along the outward normal, approaches along the normal and presses with
     ``delta f``; then every leaving finger lifts off along the normal and parks on it,
     ``park_distance`` out or farther, clear of the object's later motion, and a finger that

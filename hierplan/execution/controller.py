@@ -40,13 +40,14 @@ Transfer (``X_{k-1} -> X_k`` by a translation, a rotation about ``pivot`` or a p
 Transit (the object stays at ``X_k``; fingers are added, removed or moved).
     Contacts are mapped through the pose measured when the step begins. Until the arriving
     fingers are in place, a finger that stays holds with the previous step's force (every step
-    records its contacts with their forces, transfers included); from then on with the transit's.
-    First every arriving finger travels around the object (:mod:`hierplan.execution.routes`) to ``clearance`` off its
-    contact along the outward normal, approaches along the normal and presses with
-    ``delta f``; then every leaving finger lifts off along the normal and parks on it,
-    ``park_distance`` out or farther, clear of the object's later motion, and a finger that
-    changes contact lifts off, goes around and approaches its new point. Fingers that keep
-    their contact hold it with ``delta f`` throughout. Transits are pure position control.
+    records its contacts with their forces, transfers included); from then on with the
+    transit's. First every arriving finger travels around the object
+    (:mod:`hierplan.execution.routes`) to ``clearance`` off its contact along the outward
+    normal, approaches along the normal and presses with ``delta f``; then every leaving finger
+    lifts off along the normal and parks on it, ``park_distance`` out or farther, clear of the
+    object's later motion, and a finger that changes contact lifts off, goes around and
+    approaches its new point. Fingers that keep their contact hold it with ``delta f``
+    throughout. Transits are pure position control.
 
 ``delta`` defaults to ``1 / finger_kp`` so that a finger at rest on a rigid object applies its
 planned force.

@@ -483,3 +483,38 @@ def test_grasp_squeeze_adds_no_net_force_or_torque():
     assert float(f[0] @ (p[1] - p[0])) > 0  # towards the other finger
     # one finger alone (or three) gets nothing
     assert all(np.all(v == 0) for v in grasp_squeeze(X, [cs[0], None], 4.0))
+
+
+def test_a_kept_finger_holds_with_the_transfers_force_until_the_new_finger_arrives():
+    """tumble90: after the tilt (finger 0 pushes 2 N) a transit brings finger 1 onto the top
+    edge and gives finger 0 only 0.3 N. While finger 1 travels (phase 0) finger 0 must keep
+    the tilt's 2 N, not the transit's 0.3 N nor the 0 N it had when it first arrived."""
+    from hierplan.execution.controller import hold_point
+    from hierplan.execution.simulate import build_simulation
+
+    sc = tumble90_scenario()
+    plan = parse_plan(tumble90_plan(sc))
+    setup = build_simulation(sc, plan)
+    sim, ctrl = setup.simulator, setup.controller
+    ctx = sim.get_mutable_context()
+    cctx = ctrl.GetMyContextFromRoot(ctx)
+    sim.Initialize()
+    while True:
+        sim.AdvanceTo(ctx.get_time() + 0.01)
+        ex = ctrl.executor_state(cctx)
+        if ex.step == 3 and ex.entered and ctx.get_time() < ex.t_phase_end - 0.1:
+            break
+        assert ctx.get_time() < 10.0, "the transit never started"
+    assert ex.phase == 0 and ex.routes[1] and not ex.routes[0]
+    xd = ctrl.GetOutputPort("finger_desired_state").Eval(cctx)
+    (ix, iz), _ = setup.handles.finger_state_indices()
+    held = ex.contacts[0]
+    np.testing.assert_allclose(held.f_O, ctrl.steps[2].fingers[0].f_O)  # the tilt's force
+    expected = hold_point(ex.X_hold, held, ctrl.rho, ctrl.delta)
+    np.testing.assert_allclose([xd[ix], xd[iz]], expected, atol=1e-9)
+    # the tilt's force was written at the upright pose, [2, 0]; the transit's 0.3 N at the
+    # tilted one (-0.35 rad): in the object frame they differ by |[2, 0] - R(0.35) [0.3, 0]|,
+    # and the two targets by that over kp = 800 N/m (2.15 mm)
+    light = hold_point(ex.X_hold, ctrl.steps[3].fingers[0], ctrl.rho, ctrl.delta)
+    gap = np.hypot(2.0 - 0.3 * math.cos(0.35), 0.3 * math.sin(0.35)) / 800.0
+    assert float(np.hypot(*(expected - light))) == pytest.approx(gap, rel=1e-6)

@@ -31,19 +31,45 @@ _CONFIRM_DEPTH = 1e-12
 """pymunk depths above this are recomputed exactly."""
 
 
-def _edge_normals(V: np.ndarray) -> np.ndarray:
-    E = np.roll(V, -1, axis=0) - V
-    N = np.stack([E[:, 1], -E[:, 0]], axis=1)
-    return N / np.hypot(N[:, 0], N[:, 1])[:, None]
+def _polygon_data(V: np.ndarray) -> tuple[tuple, tuple, tuple]:
+    """Vertices, unit outward edge normals and edge offsets ``n_i . v_i`` as float tuples."""
+    pts = tuple((float(x), float(y)) for x, y in V)
+    k = len(pts)
+    normals = []
+    offsets = []
+    for i in range(k):
+        (ax, ay), (bx, by) = pts[i], pts[(i + 1) % k]
+        ex, ey = bx - ax, by - ay
+        length = math.hypot(ex, ey)
+        nx, ny = ey / length, -ex / length
+        normals.append((nx, ny))
+        offsets.append(nx * ax + ny * ay)
+    return pts, tuple(normals), tuple(offsets)
+
+
+def _sat(pa: tuple, na: tuple, ca: tuple, pb: tuple, nb: tuple, cb: tuple) -> float:
+    """:func:`sat_separation` on prepared data; returns at the first separating axis found."""
+    best = -math.inf
+    for (nx, ny), c in zip(na, ca, strict=True):
+        g = min(x * nx + y * ny for x, y in pb) - c  # polygon A's extent along its own normal is c
+        if g > 0.0:
+            return g
+        best = max(best, g)
+    for (nx, ny), c in zip(nb, cb, strict=True):
+        g = min(x * nx + y * ny for x, y in pa) - c
+        if g > 0.0:
+            return g
+        best = max(best, g)
+    return best
 
 
 def sat_separation(A: np.ndarray, B: np.ndarray) -> float:
     """Signed separating-axis distance of two convex polygons (counter-clockwise vertices).
 
     Over the edge normals of both polygons, the largest gap between their projections. Positive:
-    the polygons are at least this far apart (a lower bound on their distance, exact unless the
-    closest features are two vertices); negative: they overlap and minus the value is the exact
-    penetration depth (minimum translation distance).
+    the polygons are apart (the value is a lower bound on their distance, and the search stops at
+    the first separating axis); negative: they overlap and minus the value is the exact
+    penetration depth (minimum translation distance); zero: they touch.
 
     >>> sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
     >>> round(sat_separation(sq, sq + [0.9, 0.0]), 12)
@@ -51,11 +77,7 @@ def sat_separation(A: np.ndarray, B: np.ndarray) -> float:
     >>> round(sat_separation(sq, sq + [1.0, 1.0]), 12)
     0.0
     """
-    axes = np.vstack([_edge_normals(A), _edge_normals(B)])
-    pa = A @ axes.T
-    pb = B @ axes.T
-    gaps = np.maximum(pb.min(axis=0) - pa.max(axis=0), pa.min(axis=0) - pb.max(axis=0))
-    return float(gaps.max())
+    return _sat(*_polygon_data(A), *_polygon_data(B))
 
 
 @dataclass(frozen=True)
@@ -90,15 +112,16 @@ class CollisionWorld:
         self.obstacle_names = [name for name, _ in obstacles]
         self._space = pymunk.Space()
         self._shape_names: dict[pymunk.Shape, str] = {}
-        self._shape_vertices: dict[pymunk.Shape, np.ndarray] = {}
+        self._shape_data: dict[pymunk.Shape, tuple] = {}
         for name, poly in obstacles:
             shape = pymunk.Poly(self._space.static_body, [tuple(v) for v in poly.vertices])
             self._space.add(shape)
             self._shape_names[shape] = name
-            self._shape_vertices[shape] = np.asarray(poly.vertices, dtype=float)
+            self._shape_data[shape] = _polygon_data(poly.vertices)
         self._body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self._shape = pymunk.Poly(self._body, [tuple(v) for v in object_polygon.vertices])
         self._sweep_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        self._object_data = _polygon_data(object_polygon.vertices)
 
     @classmethod
     def from_scenario(cls, scenario) -> CollisionWorld:  # noqa: ANN001 - avoids an import cycle
@@ -114,32 +137,48 @@ class CollisionWorld:
         self._body.position = (float(X_WO[0]), float(X_WO[1]))
         self._body.angle = float(X_WO[2])
 
-    def _hit_depth(self, hit: pymunk.ShapeQueryInfo, V_W: np.ndarray | None) -> float:
-        """Depth of one pymunk hit; positive pymunk depths are recomputed exactly."""
+    def _object_data_at(self) -> tuple[tuple, tuple, tuple]:
+        """The object's prepared SAT data at the body's current pose."""
+        px, py = self._body.position
+        th = self._body.angle
+        c, s = math.cos(th), math.sin(th)
+        pts0, normals0, offsets0 = self._object_data
+        pts = tuple((c * x - s * y + px, s * x + c * y + py) for x, y in pts0)
+        normals = tuple((c * x - s * y, s * x + c * y) for x, y in normals0)
+        offsets = tuple(
+            o + nx * px + ny * py for o, (nx, ny) in zip(offsets0, normals, strict=True)
+        )
+        return pts, normals, offsets
+
+    def _hit_depth(self, hit: pymunk.ShapeQueryInfo, data: list) -> float:
+        """Depth of one pymunk hit; positive pymunk depths are recomputed exactly.
+
+        ``data`` caches the object's SAT data at the current pose across hits (empty at first).
+        """
         depth = max([0.0] + [-p.distance for p in hit.contact_point_set.points])
         if depth > _CONFIRM_DEPTH:
-            if V_W is None:
-                V_W = self.object_polygon.at(np.array([*self._body.position, self._body.angle]))
-            depth = max(0.0, -sat_separation(V_W, self._shape_vertices[hit.shape]))
+            if not data:
+                data.extend(self._object_data_at())
+            depth = max(0.0, -_sat(*data, *self._shape_data[hit.shape]))
         return depth
 
     def penetration_depth(self, X_WO: Pose) -> float:
         """Largest penetration depth (m) of the object at ``X_WO`` into any obstacle; 0 if none."""
         self._place(X_WO)
         depth = 0.0
-        V_W = None
+        data: list = []
         for hit in self._query(self._shape):
-            d = self._hit_depth(hit, V_W)
-            depth = max(depth, d)
+            depth = max(depth, self._hit_depth(hit, data))
         return depth
 
     def penetrations(self, X_WO: Pose) -> list[Penetration]:
         """Every obstacle the object at ``X_WO`` overlaps or touches, with depths and manifolds."""
         self._place(X_WO)
         out = []
+        data: list = []
         for hit in self._query(self._shape):
             pts = hit.contact_point_set.points
-            depth = self._hit_depth(hit, None)
+            depth = self._hit_depth(hit, data)
             n = hit.contact_point_set.normal
             out.append(
                 Penetration(
@@ -164,9 +203,9 @@ class CollisionWorld:
             d = max([0.0] + [-p.distance for p in hit.contact_point_set.points])
             if d > _CONFIRM_DEPTH:
                 if hull is None:
-                    hull = np.array([[v.x, v.y] for v in shape.get_vertices()])
+                    hull = _polygon_data(np.array([[v.x, v.y] for v in shape.get_vertices()]))
                 # Conservative for the rounded hull: it reaches at most `radius` past the hull.
-                d = max(0.0, radius - sat_separation(hull, self._shape_vertices[hit.shape]))
+                d = max(0.0, radius - _sat(*hull, *self._shape_data[hit.shape]))
             depth = max(depth, d)
         return depth
 

@@ -46,10 +46,11 @@ from hierplan.planners.hierarchical import (
     _path_text,
     _Run,
     contact_search_tally,
-    derived_seed,
     keep_failure,
     layer_links,
     reached_layer,
+    run_object_contact_stage,
+    run_object_pose_stage,
 )
 
 if TYPE_CHECKING:
@@ -215,8 +216,8 @@ def plan_combined(
         ``stats.extra["combined"]`` has the combined graph's nodes, path nodes, programs solved
         and time (OPG construction included), the figures of the paper's Table II.
     """
-    from hierplan.planners.object_contact import OCGStatus, plan_object_contacts
-    from hierplan.planners.object_pose import OPGStatus, _extract, plan_object_poses
+    from hierplan.planners.object_contact import OCGStatus
+    from hierplan.planners.object_pose import OPGStatus, _extract
     from hierplan.planners.robot_contact import plan_robot_contacts
     from hierplan.programs.force_feasibility import ForceFeasibilitySolver
     from hierplan.programs.geometric_validity import ValidityChecker
@@ -235,25 +236,7 @@ def plan_combined(
     oc = None
     witness_s0 = 0.0  # witness time inside oc.time_s
     if contact_path is None:
-        run.start("object_contact", "building the object-contact graph")
-        oc = plan_object_contacts(
-            scenario,
-            seed=seed,
-            time_limit_s=max(run.clock.remaining(), 1e-3),
-            checker=checker,
-            search=contact_search,
-        )
-        t = run.tally["object_contact"]
-        t.attempts, t.time_s, t.programs_solved = 1, oc.time_s, oc.programs_solved
-        t.nodes, t.path_nodes = oc.graph.number_of_nodes(), len(oc.path)
-        witness_s0 = 0.0 if oc.transitions is None else oc.transitions.time_s
-        contact_search_tally(run, oc, witness_s0)
-        run.record(Attempt("object_contact", 0, 0, 0, bool(oc), oc.reason, oc.time_s))
-        run.done(
-            "object_contact",
-            bool(oc),
-            f"{t.nodes} states, path of {t.path_nodes}" if oc else oc.reason,
-        )
+        oc, witness_s0 = run_object_contact_stage(run, scenario, seed, checker, contact_search)
         if not oc:
             status = PlanStatus.TIMEOUT if oc.status is OCGStatus.TIMEOUT else PlanStatus.NO_PLAN
             return run.result(status, Failure("object_contact", oc.reason), oc=oc, extra=extra())
@@ -279,33 +262,9 @@ def plan_combined(
         for r in range(bt.max_resamples + 1):
             if run.clock.expired():
                 return _timeout(run, "object_pose", last_path, oc, last_op, extra())
-            op_seed = seed if r == 0 else derived_seed(seed, ci, r)
-            run.start(
-                "object_pose",
-                f"contact path {ci + 1} ({len(cpath)} states), "
-                + ("first sample" if r == 0 else f"resample {r} (seed {op_seed})"),
-            )
-            op = plan_object_poses(
-                scenario,
-                cpath,
-                seed=op_seed,
-                poses_per_state=p.poses_per_state,
-                time_limit_s=max(run.clock.remaining(), 1e-3),
-                checker=checker,
-            )
+            op = run_object_pose_stage(run, scenario, cpath, ci, r, seed, checker)
             last_op = op
-            t = run.tally["object_pose"]
-            t.attempts += 1
-            t.time_s += op.time_s
-            t.programs_solved += op.counts.validity_programs
-            t.nodes, t.path_nodes = op.counts.nodes, op.counts.path_graph_nodes
             combined["time_s"] += op.time_s
-            run.record(Attempt("object_pose", ci, r, 0, bool(op), op.reason, op.time_s))
-            run.done(
-                "object_pose",
-                bool(op),
-                f"{op.counts.nodes} nodes" if op else op.reason,
-            )
             if op.status is OPGStatus.TIMEOUT:
                 return _timeout(run, "object_pose", cpath, oc, op, extra(), op.reason)
             if not op:

@@ -617,8 +617,8 @@ def plan_hierarchical(
         backtracking: bounds of the backtracking search.
         contact_search: ``robust`` or ``bfs``, the object-contact stage's ranking of paths.
     """
-    from hierplan.planners.object_contact import OCGStatus, plan_object_contacts
-    from hierplan.planners.object_pose import OPGStatus, motion_key, plan_object_poses
+    from hierplan.planners.object_contact import OCGStatus
+    from hierplan.planners.object_pose import OPGStatus, motion_key
     from hierplan.planners.robot_contact import RobotContactStatus, plan_robot_contacts
     from hierplan.programs.force_feasibility import ForceFeasibilitySolver
     from hierplan.programs.geometric_validity import ValidityChecker
@@ -634,29 +634,7 @@ def plan_hierarchical(
     oc = None
     witness_s0 = 0.0  # witness time inside oc.time_s
     if contact_path is None:
-        run.start("object_contact", "building the object-contact graph")
-        oc = plan_object_contacts(
-            scenario,
-            seed=seed,
-            time_limit_s=max(run.clock.remaining(), 1e-3),
-            checker=checker,
-            search=contact_search,
-        )
-        t = run.tally["object_contact"]
-        t.attempts = 1
-        t.nodes = oc.graph.number_of_nodes()
-        t.path_nodes = len(oc.path)
-        t.time_s = oc.time_s
-        t.programs_solved = oc.programs_solved
-        t.extra = {"states_generated": oc.states_generated, "edges": oc.graph.number_of_edges()}
-        witness_s0 = 0.0 if oc.transitions is None else oc.transitions.time_s
-        contact_search_tally(run, oc, witness_s0)
-        run.record(Attempt("object_contact", 0, 0, 0, bool(oc), oc.reason, oc.time_s))
-        run.done(
-            "object_contact",
-            bool(oc),
-            f"{t.nodes} states, path of {t.path_nodes}" if oc else oc.reason,
-        )
+        oc, witness_s0 = run_object_contact_stage(run, scenario, seed, checker, contact_search)
         if not oc:
             status = PlanStatus.TIMEOUT if oc.status is OCGStatus.TIMEOUT else PlanStatus.NO_PLAN
             return run.result(status, Failure("object_contact", oc.reason), oc=oc)
@@ -691,35 +669,8 @@ def plan_hierarchical(
         for r in range(bt.max_resamples + 1):
             if run.clock.expired():
                 return _timeout(run, "object_pose", last_path, oc, last_op, last_rc)
-            op_seed = seed if r == 0 else derived_seed(seed, ci, r)
-            run.start(
-                "object_pose",
-                f"contact path {ci + 1} ({len(cpath)} states), "
-                + ("first sample" if r == 0 else f"resample {r} (seed {op_seed})"),
-            )
-            op = plan_object_poses(
-                scenario,
-                cpath,
-                seed=op_seed,
-                poses_per_state=p.poses_per_state,
-                time_limit_s=max(run.clock.remaining(), 1e-3),
-                checker=checker,
-            )
+            op = run_object_pose_stage(run, scenario, cpath, ci, r, seed, checker)
             last_op = op
-            t = run.tally["object_pose"]
-            t.attempts += 1
-            t.time_s += op.time_s
-            t.programs_solved += op.counts.validity_programs
-            t.nodes, t.path_nodes = op.counts.nodes, op.counts.path_graph_nodes
-            t.extra = {"path_poses": op.counts.path_nodes, "edges": op.counts.edges}
-            run.record(Attempt("object_pose", ci, r, 0, bool(op), op.reason, op.time_s))
-            run.done(
-                "object_pose",
-                bool(op),
-                f"{op.counts.nodes} nodes, path of {op.counts.path_graph_nodes}"
-                if op
-                else op.reason,
-            )
             if op.status is OPGStatus.TIMEOUT:
                 return _timeout(run, "object_pose", cpath, oc, op, last_rc, op.reason)
             if not op:
@@ -846,6 +797,85 @@ def plan_hierarchical(
 
 
 _STAGE_DEPTH = {"object_contact": 0, "object_pose": 1, "robot_contact": 2}
+
+
+def run_object_contact_stage(
+    run: _Run, scenario: Scenario, seed: int, checker: Any, contact_search: str
+) -> tuple[ObjectContactResult, float]:
+    """Runs the object-contact stage once, tallied and reported on ``run``.
+
+    Returns the result and the time its transition witnesses took so far (inside its ``time_s``).
+    """
+    from hierplan.planners.object_contact import plan_object_contacts
+
+    run.start("object_contact", "building the object-contact graph")
+    oc = plan_object_contacts(
+        scenario,
+        seed=seed,
+        time_limit_s=max(run.clock.remaining(), 1e-3),
+        checker=checker,
+        search=contact_search,
+    )
+    t = run.tally["object_contact"]
+    t.attempts = 1
+    t.nodes = oc.graph.number_of_nodes()
+    t.path_nodes = len(oc.path)
+    t.time_s = oc.time_s
+    t.programs_solved = oc.programs_solved
+    t.extra = {"states_generated": oc.states_generated, "edges": oc.graph.number_of_edges()}
+    witness_s0 = 0.0 if oc.transitions is None else oc.transitions.time_s
+    contact_search_tally(run, oc, witness_s0)
+    run.record(Attempt("object_contact", 0, 0, 0, bool(oc), oc.reason, oc.time_s))
+    run.done(
+        "object_contact",
+        bool(oc),
+        f"{t.nodes} states, path of {t.path_nodes}" if oc else oc.reason,
+    )
+    return oc, witness_s0
+
+
+def run_object_pose_stage(
+    run: _Run,
+    scenario: Scenario,
+    cpath: Sequence[ContactState],
+    ci: int,
+    r: int,
+    seed: int,
+    checker: Any,
+) -> ObjectPoseResult:
+    """Runs the object-pose stage on contact path ``ci`` (resample ``r``), tallied on ``run``.
+
+    Resample 0 uses ``seed``; resample ``r > 0`` the seed :func:`derived_seed` gives.
+    """
+    from hierplan.planners.object_pose import plan_object_poses
+
+    op_seed = seed if r == 0 else derived_seed(seed, ci, r)
+    run.start(
+        "object_pose",
+        f"contact path {ci + 1} ({len(cpath)} states), "
+        + ("first sample" if r == 0 else f"resample {r} (seed {op_seed})"),
+    )
+    op = plan_object_poses(
+        scenario,
+        cpath,
+        seed=op_seed,
+        poses_per_state=scenario.planner.poses_per_state,
+        time_limit_s=max(run.clock.remaining(), 1e-3),
+        checker=checker,
+    )
+    t = run.tally["object_pose"]
+    t.attempts += 1
+    t.time_s += op.time_s
+    t.programs_solved += op.counts.validity_programs
+    t.nodes, t.path_nodes = op.counts.nodes, op.counts.path_graph_nodes
+    t.extra = {"path_poses": op.counts.path_nodes, "edges": op.counts.edges}
+    run.record(Attempt("object_pose", ci, r, 0, bool(op), op.reason, op.time_s))
+    run.done(
+        "object_pose",
+        bool(op),
+        f"{op.counts.nodes} nodes, path of {op.counts.path_graph_nodes}" if op else op.reason,
+    )
+    return op
 
 
 def contact_search_tally(run: _Run, oc: ObjectContactResult | None, witness_s0: float) -> None:

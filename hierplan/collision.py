@@ -3,9 +3,11 @@
 A :class:`CollisionWorld` holds the fixed obstacles in a pymunk ``Space`` and one query shape for
 the moving object. Penetration depth is the exact separating-axis depth (the smallest translation
 that separates the two convex polygons); touching or separated shapes give zero. pymunk finds the
-candidate pairs and its depth is used as is when it reports (numerically) zero; any positive depth
-it reports is recomputed with :func:`sat_separation`, because pymunk reports a large false depth
-for polygons that touch exactly corner to corner.
+candidate pairs and its depth is used as is when it reports (numerically) zero, or when its
+object-side contact point lies strictly inside the obstacle (a genuine overlap, where its depth is
+exact); any other positive depth is recomputed with :func:`sat_separation`, because pymunk reports
+a large false depth for polygons that touch exactly corner to corner. A test compares every depth
+against the exact separating-axis depth on random and corner-touching poses.
 
 Swept checks over a motion are conservative: the motion is cut into pieces small enough that the
 convex hull of the object at a piece's two end poses, inflated by a radius that bounds how far
@@ -28,7 +30,10 @@ PENETRATION_TOLERANCE = 1e-5
 """Default largest penetration depth (m) still counted as collision-free."""
 
 _CONFIRM_DEPTH = 1e-12
-"""pymunk depths above this are recomputed exactly."""
+"""pymunk depths above this are confirmed (or recomputed exactly)."""
+
+_INSIDE_MARGIN = 1e-9
+"""How far inside the obstacle pymunk's object-side contact point must be to trust its depth."""
 
 
 def _polygon_data(V: np.ndarray) -> tuple[tuple, tuple, tuple]:
@@ -155,8 +160,18 @@ class CollisionWorld:
 
         ``data`` caches the object's SAT data at the current pose across hits (empty at first).
         """
-        depth = max([0.0] + [-p.distance for p in hit.contact_point_set.points])
+        pts = hit.contact_point_set.points
+        depth = max([0.0] + [-p.distance for p in pts])
         if depth > _CONFIRM_DEPTH:
+            # A genuine overlap puts pymunk's object-side point strictly inside the obstacle;
+            # then its depth is exact. The false corner-to-corner depths never do.
+            a = pts[0].point_a
+            _, normals, offsets = self._shape_data[hit.shape]
+            inside = max(
+                nx * a.x + ny * a.y - c for (nx, ny), c in zip(normals, offsets, strict=True)
+            )
+            if inside < -_INSIDE_MARGIN:
+                return depth
             if not data:
                 data.extend(self._object_data_at())
             depth = max(0.0, -_sat(*data, *self._shape_data[hit.shape]))

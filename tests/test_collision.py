@@ -273,3 +273,33 @@ def test_corner_to_corner_touch_has_zero_depth():
         else:
             assert world.penetration_depth(X) > 0.0
     assert touching > 50
+
+
+@pytest.mark.parametrize("model", ["models/tumble.yaml", "models/shelf.yaml"])
+def test_depth_equals_the_exact_separating_axis_depth(model):
+    """Whatever shortcut the world takes, its depth is the exact SAT depth (random poses and
+    poses with an object vertex on an obstacle vertex, where pymunk is unreliable)."""
+    from hierplan.collision import sat_separation
+    from hierplan.geometry import rotate_vectors
+    from hierplan.scenario import load_scenario
+
+    scenario = load_scenario(model)
+    world = CollisionWorld.from_scenario(scenario)
+    V = np.vstack([o.polygon.vertices for o in scenario.obstacles])
+    lo, hi = V.min(axis=0) - 0.1, V.max(axis=0) + 0.1
+    rng = np.random.default_rng(11)
+    overlapping = 0
+    for k in range(3000):
+        if k % 3 == 0:
+            obs = scenario.obstacles[int(rng.integers(len(scenario.obstacles)))].polygon
+            theta = rng.uniform(-np.pi, np.pi)
+            i = int(rng.integers(scenario.object.polygon.n))
+            q = obs.vertices[int(rng.integers(obs.n))]
+            X = np.array([*(q - rotate_vectors(theta, scenario.object.polygon.vertices[i])), theta])
+        else:
+            X = np.array([*rng.uniform(lo, hi), rng.uniform(-np.pi, np.pi)])
+        A = scenario.object.polygon.at(X)
+        exact = max(max(0.0, -sat_separation(A, o.polygon.vertices)) for o in scenario.obstacles)
+        overlapping += exact > 0
+        assert world.penetration_depth(X) == pytest.approx(exact, abs=1e-9)
+    assert overlapping > 300

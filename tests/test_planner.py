@@ -89,9 +89,10 @@ def test_shelf_plan_slides_then_grasps(shelf_run):
     assert any(e["mode"] == "sliding" for s in transfers for e in s["environment"])
 
 
-def test_same_seed_gives_the_same_plan(shelf_run):
-    _, _, d, _ = shelf_run
-    scenario = load_scenario(MODELS / "shelf.yaml")
+@pytest.mark.parametrize("which", ["tumble", "shelf"])
+def test_same_seed_gives_the_same_plan(which, request):
+    _, _, d, _ = request.getfixturevalue(f"{which}_run")
+    scenario = load_scenario(MODELS / f"{which}.yaml")
     again = plan(scenario, seed=0, poses_per_state=2, surface_discretization=12)
     assert strip_timings(again.to_plan_file().to_dict()) == strip_timings(d)
 

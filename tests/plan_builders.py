@@ -249,3 +249,21 @@ def grasp_plan() -> tuple[Scenario, dict]:
 
 def corrupted(plan: dict) -> dict:
     return copy.deepcopy(plan)
+
+
+# A box on a table to be pushed 0.1 m to the right; format with name and max_force.
+BOX_PUSH = """
+name: {name}
+object:
+  vertices: [[-0.08, -0.10], [0.08, -0.10], [0.08, 0.10], [-0.08, 0.10]]
+  mass: 1.0
+obstacles:
+  - name: table
+    vertices: [[-0.40, -0.05], [0.80, -0.05], [0.80, 0.0], [-0.40, 0.0]]
+    friction: 0.5
+robot: {{fingers: 2, friction: 0.8, max_force: {max_force}}}
+start: [0.0, 0.10, 0.0]
+goal: [0.1, 0.1, 0.0]
+planner: {{poses_per_state: 2, surface_discretization: 12, time_limit_s: 120,
+           prehensile: false}}
+"""

@@ -14,6 +14,7 @@ import math
 from pathlib import Path
 
 import pytest
+from plan_builders import BOX_PUSH
 
 from hierplan.execution.plan_reader import plan_from_file
 from hierplan.execution.plant import PlantParams
@@ -30,11 +31,11 @@ compliant (2e4 N/m), so a 10-20 N contact sinks about a millimetre."""
 
 TUMBLE_40 = pytest.mark.xfail(
     strict=True,
-    reason="at surface discretization 40 the tumble plan's slide of the box on its corner "
-    "(step 15, forces on the friction-cone boundary, k = 0.001 m g) does not move the box: it "
-    "has over-rotated by 0.04-0.08 rad into the block's corner, the controller's correction "
-    "towards the planned angle is cut back by the fingers' friction cones, and the next "
-    "rotation tips it onto its far side (180 degrees from the goal)",
+    reason="at surface discretization 40 the tumble plan slides the tilted box on its corner "
+    "for long stretches; in the plant it over-rotates against the block's corner (step 13 ends "
+    "at -2.11 rad for -2.02 planned), the finger whose planned force opposes the motion backs "
+    "off and takes its support with it, and the box tips onto its far side (180 degrees from "
+    "the goal); friction margins and larger k_min in the planner did not change this",
 )
 
 CASES = [
@@ -100,22 +101,6 @@ def test_observed_states_contain_the_plan_in_order_and_the_report_is_json(name, 
 
 # ------------------------------------------------------------------------------ the CLI
 
-BOX = """
-name: {name}
-object:
-  vertices: [[-0.08, -0.10], [0.08, -0.10], [0.08, 0.10], [-0.08, 0.10]]
-  mass: 1.0
-obstacles:
-  - name: table
-    vertices: [[-0.40, -0.05], [0.80, -0.05], [0.80, 0.0], [-0.40, 0.0]]
-    friction: 0.5
-robot: {{fingers: 2, friction: 0.8, max_force: {max_force}}}
-start: [0.0, 0.10, 0.0]
-goal: [0.1, 0.1, 0.0]
-planner: {{poses_per_state: 2, surface_discretization: 12, time_limit_s: 120,
-           prehensile: false}}
-"""
-
 OUTPUTS = [
     "execution.html",
     "execution.json",
@@ -145,7 +130,7 @@ def test_plan_simulate_exits_1_without_a_plan_and_simulates_nothing(tmp_path):
     from hierplan.cli import main
 
     path = tmp_path / "weak.yaml"
-    path.write_text(BOX.format(name="push-weak", max_force=2.0))
+    path.write_text(BOX_PUSH.format(name="push-weak", max_force=2.0))
     out = tmp_path / "out"
     assert main(["plan", str(path), "--out", str(out), "--quiet", "--simulate"]) == 1
     assert sorted(f.name for f in out.iterdir()) == ["plan.json"]

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from plan_builders import BOX_PUSH
 
 from hierplan.cli import main
 from hierplan.plan import read_plan, strip_timings
@@ -110,22 +111,6 @@ def test_bad_input_exits_2(tmp_path, capsys):
         plan(load_scenario(MODELS / "tumble.yaml"), planner="fast")
 
 
-BOX = """
-name: {name}
-object:
-  vertices: [[-0.08, -0.10], [0.08, -0.10], [0.08, 0.10], [-0.08, 0.10]]
-  mass: 1.0
-obstacles:
-  - name: table
-    vertices: [[-0.40, -0.05], [0.80, -0.05], [0.80, 0.0], [-0.40, 0.0]]
-    friction: 0.5
-robot: {{fingers: 2, friction: 0.8, max_force: {max_force}}}
-start: [0.0, 0.10, 0.0]
-goal: [0.1, 0.1, 0.0]
-planner: {{poses_per_state: 2, surface_discretization: 12, time_limit_s: 120,
-           prehensile: false}}
-"""
-
 # A flat box on a low table must go onto a higher table across a gap: only a grasp can lift it.
 LIFT = """
 name: lift
@@ -159,13 +144,13 @@ def _no_plan(tmp_path, text: str, *options: str) -> tuple[Path, dict]:
 def test_max_force_too_small_to_push(tmp_path):
     # sliding the box needs more than mu m g = 4.9 N of horizontal force; 2 fingers of 2 N
     # cannot, and the start and goal share one contact state, so there is one contact path
-    _, d = _no_plan(tmp_path, BOX.format(name="push-weak", max_force=2.0))
+    _, d = _no_plan(tmp_path, BOX_PUSH.format(name="push-weak", max_force=2.0))
     assert d["failure"]["stage"] == "robot_contact"
     assert "motion wrench of eq. (3) with finger forces <= 2 N" in d["failure"]["reason"]
     assert d["stats"]["robot_contact"]["programs_solved"] > 0
     # with 5 N per finger the push exists
     code, ok, _ = _plan_cli(
-        _write(tmp_path / "strong.yaml", BOX.format(name="push", max_force=5.0)),
+        _write(tmp_path / "strong.yaml", BOX_PUSH.format(name="push", max_force=5.0)),
         tmp_path / "strong",
         "--quiet",
     )

@@ -47,8 +47,7 @@ from hierplan.planners.hierarchical import (
     _Run,
     contact_search_tally,
     keep_failure,
-    layer_links,
-    reached_layer,
+    pose_stage_failed,
     run_object_contact_stage,
     run_object_pose_stage,
 )
@@ -268,19 +267,9 @@ def plan_combined(
             if op.status is OPGStatus.TIMEOUT:
                 return _timeout(run, "object_pose", cpath, oc, op, extra(), op.reason)
             if not op:
-                last_failure = keep_failure(
-                    last_failure,
-                    Failure(
-                        "object_pose", f"contact path {ci + 1} ({_path_text(cpath)}): {op.reason}"
-                    ),
+                last_failure = pose_stage_failed(
+                    run, bt, op, cpath, ci, r, last_failure, banned, banned_edges
                 )
-                far = reached_layer(op)
-                if bt.prune_failed_prefixes and r == 0 and 0 <= far < len(cpath) - 1:
-                    if layer_links(op, far) == 0:
-                        banned_edges.add(frozenset(cpath[far : far + 2]))
-                    else:
-                        banned.add(tuple(cpath[: far + 2]))
-                run.backtracks += 1
                 break
             # ------------------------------------------------------------ one graph
             run.start(

@@ -674,19 +674,9 @@ def plan_hierarchical(
             if op.status is OPGStatus.TIMEOUT:
                 return _timeout(run, "object_pose", cpath, oc, op, last_rc, op.reason)
             if not op:
-                last_failure = keep_failure(
-                    last_failure,
-                    Failure(
-                        "object_pose", f"contact path {ci + 1} ({_path_text(cpath)}): {op.reason}"
-                    ),
+                last_failure = pose_stage_failed(
+                    run, bt, op, cpath, ci, r, last_failure, banned, banned_edges
                 )
-                far = reached_layer(op)
-                if bt.prune_failed_prefixes and r == 0 and 0 <= far < len(cpath) - 1:
-                    if layer_links(op, far) == 0:
-                        banned_edges.add(frozenset(cpath[far : far + 2]))
-                    else:
-                        banned.add(tuple(cpath[: far + 2]))
-                run.backtracks += 1
                 break  # the pose stage failed: next contact path
             # ------------------------------------------ robot contacts on pose paths
             k = 0  # pose paths given to the robot-contact stage from this OPG
@@ -876,6 +866,33 @@ def run_object_pose_stage(
         f"{op.counts.nodes} nodes, path of {op.counts.path_graph_nodes}" if op else op.reason,
     )
     return op
+
+
+def pose_stage_failed(
+    run: _Run,
+    bt: Backtracking,
+    op: ObjectPoseResult,
+    cpath: Sequence[ContactState],
+    ci: int,
+    r: int,
+    last_failure: Failure | None,
+    banned: set,
+    banned_edges: set,
+) -> Failure:
+    """Books a failed object-pose run: the failure kept, the prefix or state pair banned from
+    later contact paths (first samples only), one backtrack. Returns the failure to keep."""
+    kept = keep_failure(
+        last_failure,
+        Failure("object_pose", f"contact path {ci + 1} ({_path_text(cpath)}): {op.reason}"),
+    )
+    far = reached_layer(op)
+    if bt.prune_failed_prefixes and r == 0 and 0 <= far < len(cpath) - 1:
+        if layer_links(op, far) == 0:
+            banned_edges.add(frozenset(cpath[far : far + 2]))
+        else:
+            banned.add(tuple(cpath[: far + 2]))
+    run.backtracks += 1
+    return kept
 
 
 def contact_search_tally(run: _Run, oc: ObjectContactResult | None, witness_s0: float) -> None:

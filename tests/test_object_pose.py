@@ -187,7 +187,9 @@ def test_pose_paths_check_independently(results, tumble, shelf, name: str, k: in
     kinds = [G.nodes[n]["node"].kind for n in G.nodes]
     c = res.counts
     assert c.nodes == G.number_of_nodes() == len(kinds)
-    assert c.edges == G.number_of_edges()
+    # counts are those of the search: the edges it did not need were checked by res.graph
+    assert c.edges - c.unchecked_edges <= G.number_of_edges() <= c.edges
+    assert all("lazy" not in d and "connection" in d for _, _, d in G.edges(data=True))
     assert c.sampled == kinds.count("sample") and c.transition == kinds.count("transition")
     assert c.extension == kinds.count("extension")
     assert c.nodes == c.sampled + c.transition + c.extension + 2  # + start and goal
@@ -202,6 +204,41 @@ def test_pose_paths_check_independently(results, tumble, shelf, name: str, k: in
         if lv == lu + 1:
             assert len(data["connection"].primitives) == 1
     json.dumps(res.to_dict(), allow_nan=False)
+
+
+@pytest.mark.parametrize(("name", "k"), [("tumble", 5), ("shelf", 10)])
+def test_lazy_checking_gives_the_eager_graph_and_path(tumble, shelf, name: str, k: int) -> None:  # noqa: ANN001
+    """Lazy in-layer edges: the path is a shortest path of the fully checked graph, and that
+    graph is the one an eager build makes (same edges, weights and primitives)."""
+    sc, path = (tumble, TUMBLE_PATH) if name == "tumble" else (shelf, SHELF_PATH)
+    lazy = plan_object_poses(sc, path, seed=0, poses_per_state=k)
+    eager = plan_object_poses(sc, path, seed=0, poses_per_state=k, lazy=False)
+    assert lazy and eager
+    assert eager.counts.unchecked_edges == 0 and lazy.counts.unchecked_edges > 0
+    # the lazy search checked fewer motions than the eager build
+    assert lazy.counts.motions_checked < eager.counts.motions_checked
+    # same nodes (in order), and the lazy path costs what the eager shortest path costs
+    Ge, Gl = eager.graph, lazy.graph
+    assert [Ge.nodes[n]["node"].pose.tolist() for n in Ge] == [
+        Gl.nodes[n]["node"].pose.tolist() for n in Gl
+    ]
+
+    def cost(res):  # noqa: ANN001, ANN202
+        gp = res.graph_path
+        return sum(res.graph.edges[u, v]["weight"] for u, v in zip(gp[:-1], gp[1:], strict=True))
+
+    assert cost(lazy) == pytest.approx(cost(eager), abs=1e-12)
+    assert nx.dijkstra_path_length(Gl, lazy.graph_path[0], lazy.graph_path[-1]) == pytest.approx(
+        cost(lazy), abs=1e-12
+    )
+    # fully checked, the lazy graph is the eager one
+    assert set(Gl.edges) == set(Ge.edges)
+    for u, v, d in Ge.edges(data=True):
+        dl = Gl.edges[u, v]
+        assert dl["weight"] == pytest.approx(d["weight"], abs=1e-12)
+        assert [primitive_key(p) for p in dl["connection"].primitives] == [
+            primitive_key(p) for p in d["connection"].primitives
+        ]
 
 
 def test_same_seed_same_path(tumble: Scenario) -> None:

@@ -722,6 +722,7 @@ def plan_hierarchical(
                     "transfer_edges": rc.counts.transfer_edges,
                     "candidates": rc.counts.candidates,
                     "inferred": rc.counts.inferred,
+                    "reused": rc.counts.reused,
                     "clarabel_time_s": t.extra.get("clarabel_time_s", 0.0)
                     + rc.counts.clarabel_time_s,
                     "pose_paths_skipped": skipped,

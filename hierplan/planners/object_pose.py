@@ -33,7 +33,15 @@ a pose path from the start to the goal pose:
    ``neighbours=None``), one-DOF families to their neighbours in ``theta``.
 4. **Search.** ``networkx`` shortest path (Yen's ``shortest_simple_paths`` for the next ones) with
    the pose metric of :func:`motion_cost`: per primitive, the arc length travelled by the centre
-   of mass plus ``r |dtheta|`` (``r`` the object radius) plus :data:`MOTION_COST_M`.
+   of mass plus ``r |dtheta|`` (``r`` the object radius) plus :data:`MOTION_COST_M`; an edge into
+   a node of a contact state at which the environment alone cannot hold the object against
+   gravity (the stabilisation QP, eqs. 1-2, without fingers: :func:`support_costs`) costs
+   ``unstable_pose_cost`` more (:data:`UNSTABLE_POSE_COST_M`; 0 gives the pure pose metric)
+   when other nodes of its layer are held by the environment.
+   The robot must hold the object at such a pose, and a regrasp there (a transit) needs fingers
+   that hold it alone, so paths that stop where the object rests are preferred: on the shelf,
+   the box is slid to where it still lies on the board and then grasped, not pulled out until it
+   hangs on the board's edge, where two fingers cannot change their grip.
 
 Every primitive is checked before it becomes part of an edge: the contact state detected at
 samples no more than :data:`SAMPLE_SPACING_M` of vertex travel apart must be the claimed one (or,
@@ -82,6 +90,10 @@ from hierplan.geometry import (
     wrap_angle,
 )
 from hierplan.motion import MODE_SPEED_TOL, Motion, rotation_about, translation
+from hierplan.programs.force_feasibility import (
+    ForceFeasibilitySolver,
+    environment_force_contacts,
+)
 from hierplan.programs.geometric_validity import (
     ValidityChecker,
     edge_edge_orientation,
@@ -94,6 +106,10 @@ SAMPLE_SPACING_M = 5e-4
 
 MOTION_COST_M = 0.01
 """Cost (m) added per motion primitive, so that paths with fewer primitives are preferred."""
+
+UNSTABLE_POSE_COST_M = 0.1
+"""Extra cost (m) of entering a pose of a contact state that the environment alone cannot hold
+(the object would fall or slide without fingers): about the length of a short slide."""
 
 DUPLICATE_TOL = 1e-7
 """Poses of one layer closer than this (pose metric, m) are one node."""
@@ -252,6 +268,10 @@ class OPGCounts:
         motions: primitives on the returned path (``path_nodes - 1``).
         motions_checked: primitives checked while building the graph.
         validity_programs: IPOPT solves spent on sampling.
+        unstable_nodes: contact-state nodes the environment alone cannot hold
+            (:func:`support_costs`).
+        unchecked_edges: in-layer edges not checked yet (lazy evaluation): those the search
+            did not need; checked when the whole graph is asked for.
         nodes_per_layer: graph nodes in each layer.
     """
 
@@ -265,6 +285,8 @@ class OPGCounts:
     motions: int = 0
     motions_checked: int = 0
     validity_programs: int = 0
+    unstable_nodes: int = 0
+    unchecked_edges: int = 0
     nodes_per_layer: list[int] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
@@ -274,13 +296,37 @@ class OPGCounts:
 class _PathSource:
     """The shared iterator of simple paths of one graph, in order of cost, each once, never
     through an avoided edge (avoiding more edges restarts the iteration on the smaller graph;
-    paths already given are not given again)."""
+    paths already given are not given again).
 
-    def __init__(self, graph: nx.DiGraph, source: Any, target: Any) -> None:
+    Edges added unchecked (attribute ``lazy``, weight a lower bound of their cost) are checked
+    by ``check`` when a path needs them (lazy evaluation, after Bohlin and Kavraki's Lazy PRM):
+    the first path is a Dijkstra shortest path over the graph, its unchecked edges are checked
+    (an edge that fails is removed, one that passes gets its true cost) and the search repeats
+    until the path found has only checked edges, which makes it a shortest path of the fully
+    checked graph. Every later path first checks the rest (:meth:`check_all`), then follows
+    Yen's algorithm.
+    """
+
+    def __init__(
+        self,
+        graph: nx.DiGraph,
+        source: Any,
+        target: Any,
+        check: Any = None,
+    ) -> None:
         self._it: Iterator[list[Any]] | None = None
         self.graph, self.source, self.target = graph, source, target
         self.avoided: set[tuple[Any, Any]] = set()
         self.given: set[tuple[Any, ...]] = set()
+        self._check = check
+        self.unchecked = sum(1 for _, _, lz in graph.edges(data="lazy") if lz is not None)
+
+    def check_all(self) -> None:
+        """Checks every edge still unchecked."""
+        if self.unchecked and self._check is not None:
+            self._check([(u, v) for u, v, lz in self.graph.edges(data="lazy") if lz is not None])
+            self.unchecked = 0
+            self._it = None
 
     def avoid(self, edges: Iterable[tuple[Any, Any]]) -> None:
         new = {tuple(e) for e in edges} - self.avoided
@@ -288,7 +334,27 @@ class _PathSource:
             self.avoided |= new
             self._it = None
 
+    def _lazy_first(self) -> list[Any] | None:
+        G = self.graph
+        while True:
+            view = nx.restricted_view(G, [], sorted(self.avoided))
+            try:
+                path = nx.dijkstra_path(view, self.source, self.target, "weight")
+            except (nx.NetworkXNoPath, nx.NodeNotFound):
+                return None
+            lazy = [(u, v) for u, v in zip(path[:-1], path[1:], strict=True) if "lazy" in G[u][v]]
+            if not lazy:
+                return path
+            self._check(lazy)
+            self.unchecked = sum(1 for _, _, lz in G.edges(data="lazy") if lz is not None)
+
     def next(self) -> list[Any] | None:
+        if not self.given and self.unchecked and self._check is not None:
+            path = self._lazy_first()
+            if path is not None:
+                self.given.add(tuple(path))
+                return path
+        self.check_all()
         if self._it is None:
             view = nx.restricted_view(self.graph, [], sorted(self.avoided))
             self._it = nx.shortest_simple_paths(view, self.source, self.target, "weight")
@@ -327,7 +393,7 @@ class ObjectPoseResult:
 
     status: OPGStatus
     reason: str
-    graph: nx.DiGraph
+    _graph: nx.DiGraph
     path: list[PoseNode]
     motions: list[Motion]
     graph_path: list[Any]
@@ -343,6 +409,14 @@ class ObjectPoseResult:
 
     def __bool__(self) -> bool:
         return self.status is OPGStatus.FOUND
+
+    @property
+    def graph(self) -> nx.DiGraph:
+        """The OPG with every edge checked. In-layer edges the search did not need are checked
+        on first access (:class:`_PathSource`); the search itself never needs this."""
+        if self._source is not None:
+            self._source.check_all()
+        return self._graph
 
     def next_path(self, avoid: Iterable[tuple[Any, Any]] = ()) -> ObjectPoseResult:
         """The next-cheapest simple path of the same graph (backtracking from a later stage).
@@ -1189,8 +1263,10 @@ class _Builder:
         k: int,
         deadline: float,
         neighbours: int | None,
+        lazy: bool = True,
     ) -> None:
         self.sc = scenario
+        self.lazy = lazy
         self.path = path
         self.vc = checker
         self.seed = seed
@@ -1225,10 +1301,51 @@ class _Builder:
         return nid, True
 
     def add_connection(self, u: int, v: int, conn: Connection, both: bool) -> None:
-        self.G.add_edge(u, v, connection=conn, weight=conn.cost)
+        """Adds the checked edge ``u -> v`` (and ``v -> u`` reversed, with ``both``); its weight
+        is the connection's cost plus the entered node's ``support_cost``
+        (:func:`support_costs`)."""
+        G = self.G
+        G.add_edge(u, v, connection=conn, weight=conn.cost + G.nodes[v].get("support_cost", 0.0))
         if both:
             rev = conn.reversed()
-            self.G.add_edge(v, u, connection=rev, weight=rev.cost)
+            G.add_edge(v, u, connection=rev, weight=rev.cost + G.nodes[u].get("support_cost", 0.0))
+
+    def add_unchecked(self, u: int, v: int, options: list[Option], kind: str) -> None:
+        """Adds ``u <-> v`` unchecked: both directions carry ``lazy = (u, options, kind)`` and
+        the least cost of the options as weight (a lower bound: :meth:`check_edges` picks the
+        first option that passes, as :meth:`Transitions.select` does for checked edges)."""
+        lb = min(sum(motion_cost(p, self.radius) for p, _, _ in opt) for opt in options)
+        item = (u, options, kind)
+        self.G.add_edge(u, v, lazy=item, weight=lb)
+        self.G.add_edge(v, u, lazy=item, weight=lb)
+        self.counts.unchecked_edges += 2
+
+    def check_edges(self, edges: Iterable[tuple[int, int]]) -> None:
+        """Checks unchecked edges (both directions of each pair in one batch): a pair with no
+        option passing is removed, otherwise it becomes an ordinary checked connection."""
+        G = self.G
+        pairs: dict[tuple[int, int], tuple] = {}
+        for u, v in edges:
+            d = G.get_edge_data(u, v)
+            if d is None or "lazy" not in d:
+                continue
+            a, options, kind = d["lazy"]
+            pairs.setdefault((a, v if a == u else u), (options, kind))
+        if not pairs:
+            return
+        keys = list(pairs)
+        chosen = self.tr.select([pairs[k][0] for k in keys])
+        for (a, b), c in zip(keys, chosen, strict=True):
+            options, kind = pairs[(a, b)]
+            self.counts.unchecked_edges -= 2
+            if c is None:
+                G.remove_edge(a, b)
+                G.remove_edge(b, a)
+                continue
+            del G[a][b]["lazy"], G[b][a]["lazy"]
+            self.add_connection(a, b, self.tr.connection(options[c], kind), both=True)
+        self.counts.motions_checked = self.mc.checked
+        self.counts.edges = G.number_of_edges()
 
     # -------------------------------------------------------------- build
     def build(self) -> None:
@@ -1359,9 +1476,14 @@ class _Builder:
             XA, XB = self.nodes[a].X, self.nodes[b].X
             groups.append(self._free_options(XA, XB) if not S else self._exact_options(XA, XB, S))
         self._tick()
+        kind = "prehensile" if not S else "in-state"
+        if self.lazy:
+            for (a, b), opts in zip(pairs, groups, strict=True):
+                if opts:
+                    self.add_unchecked(a, b, opts, kind)
+            return
         for (a, b), opts, c in zip(pairs, groups, self.tr.select(groups), strict=True):
             if c is not None:
-                kind = "prehensile" if not S else "in-state"
                 self.add_connection(a, b, self.tr.connection(opts[c], kind), both=True)
 
     def _near_pairs(self, ids: list[int]) -> list[tuple[int, int]]:
@@ -1587,7 +1709,7 @@ def _replace_path(
     if nodes is None:
         path, motions, gp = [], [], []
     else:
-        path, motions = _extract(_scenario_of(res), res.graph, nodes)
+        path, motions = _extract(_scenario_of(res), res._graph, nodes)
         gp = list(nodes)
     counts.path_graph_nodes = len(gp)
     counts.path_nodes = len(path)
@@ -1595,7 +1717,7 @@ def _replace_path(
     return ObjectPoseResult(
         status=status,
         reason=reason,
-        graph=res.graph,
+        _graph=res._graph,
         path=path,
         motions=motions,
         graph_path=gp,
@@ -1611,7 +1733,7 @@ def _replace_path(
 
 
 def _scenario_of(res: ObjectPoseResult) -> Scenario:
-    return res.graph.graph["scenario"]
+    return res._graph.graph["scenario"]
 
 
 # ----------------------------------------------------------------------------- entry point
@@ -1653,6 +1775,8 @@ def plan_object_poses(
     time_limit_s: float | None = None,
     checker: ValidityChecker | None = None,
     neighbours: int | None = NEIGHBOURS,
+    unstable_pose_cost: float = UNSTABLE_POSE_COST_M,
+    lazy: bool = True,
 ) -> ObjectPoseResult:
     """Builds the OPG along ``contact_path`` and searches it (paper IV-B).
 
@@ -1668,6 +1792,12 @@ def plan_object_poses(
         checker: a validity checker to reuse (its collision world too).
         neighbours: how many nearest nodes of its layer each node tries to connect to
             (``None``: every other node).
+        unstable_pose_cost: extra search cost (m) of an edge into a contact-state pose the
+            environment alone cannot hold (:func:`support_costs`); 0 searches by the pose
+            metric alone.
+        lazy: add in-layer connections unchecked and check only those a search needs
+            (:class:`_PathSource`); ``False`` checks every connection while building. Both give
+            a shortest path of the same checked graph.
 
     Returns:
         An :class:`ObjectPoseResult` (FOUND, NO_PATH or TIMEOUT).
@@ -1704,35 +1834,46 @@ def plan_object_poses(
             time_limit_s=limit,
             checker=checker,
             neighbours=neighbours,
+            unstable_pose_cost=unstable_pose_cost,
+            lazy=lazy,
         )
 
-    b = _Builder(scenario, path, checker, seed, k, t0 + limit, neighbours)
+    b = _Builder(scenario, path, checker, seed, k, t0 + limit, neighbours, lazy)
     b.G.graph["scenario"] = scenario
     status, reason = OPGStatus.FOUND, ""
     try:
         b.build()
     except _TimeoutError:
         status, reason = OPGStatus.TIMEOUT, f"time limit of {limit:g} s reached building the OPG"
+        # what was not checked is not known to be a motion
+        b.G.remove_edges_from([(u, v) for u, v, lz in b.G.edges(data="lazy") if lz is not None])
+        b.counts.unchecked_edges = 0
     counts = b.counts
+    if status is OPGStatus.FOUND and b.blocked is None:
+        counts.unstable_nodes = support_costs(scenario, b.G, unstable_pose_cost)
     counts.nodes = b.G.number_of_nodes()
-    counts.edges = b.G.number_of_edges()
-    counts.motions_checked = b.mc.checked
     counts.nodes_per_layer = [len(ids) for ids in b.layers]
-    source = _PathSource(b.G, b.start, b.goal)
+    source = _PathSource(b.G, b.start, b.goal, b.check_edges)
     nodes = None
     blocked = None
+    if status is OPGStatus.FOUND and b.blocked is None:
+        nodes = source.next()
+        if nodes is None:
+            # no path: check everything, then find where the front stops, as an eager build would
+            source.check_all()
+            b.blocked = _first_blocked_layer(b)
     if status is OPGStatus.FOUND and b.blocked is not None:
         status, reason = OPGStatus.NO_PATH, _no_path_reason(b)
         blocked = (b.blocked, path[b.blocked], path[b.blocked + 1])
-    elif status is OPGStatus.FOUND:
-        nodes = source.next()
-        if nodes is None:
-            status = OPGStatus.NO_PATH
-            reason = _no_path_reason(b)
+    elif status is OPGStatus.FOUND and nodes is None:
+        status = OPGStatus.NO_PATH
+        reason = _no_path_reason(b)
+    counts.edges = b.G.number_of_edges()
+    counts.motions_checked = b.mc.checked
     res = ObjectPoseResult(
         status=status,
         reason=reason,
-        graph=b.G,
+        _graph=b.G,
         path=[],
         motions=[],
         graph_path=[],
@@ -1747,6 +1888,64 @@ def plan_object_poses(
     )
     out = _replace_path(res, nodes, status, reason, t0)
     return out
+
+
+def support_costs(
+    scenario: Scenario,
+    G: nx.DiGraph,
+    cost: float = UNSTABLE_POSE_COST_M,
+    solver: ForceFeasibilitySolver | None = None,
+) -> int:
+    """Marks the OPG's nodes by whether the environment alone holds the object there and adds
+    ``cost`` to the ``weight`` of every edge into a node where it does not, in layers where it
+    does at some node (where the state lets the object rest, resting poses are preferred; a
+    state the object never rests in, such as balancing on a corner, is not penalised).
+
+    A node of a contact state ``S`` at pose ``X`` is *supported* when the stabilisation QP
+    (eqs. 1-2) with the environment contacts of ``S`` at ``X`` (all sticking) and no fingers is
+    feasible: ``sum_i f_i + m g = 0``, ``sum_i p_i x f_i + p_m x m g = 0``, ``f_i`` in the friction
+    cone of contact ``i``. Free-state nodes are not marked (every one of them needs a grasp).
+    Each node gets the attributes ``supported`` (``True``, ``False``, or ``None`` in the free
+    state) and ``support_cost`` (``cost`` when penalised, else 0; edges checked later add it
+    too); a connection's own ``cost`` is left as it is.
+
+    Returns the number of unsupported nodes.
+    """
+    if solver is None:
+        solver = ForceFeasibilitySolver()
+    m, g = scenario.object.mass, scenario.gravity
+    rests: set[int] = set()  # layers with a supported node
+    for v, node in G.nodes(data="node"):
+        if not node.state:
+            G.nodes[v]["supported"] = None
+            continue
+        X = np.asarray(node.pose, dtype=float)
+        contacts = environment_force_contacts(scenario, X, node.state)
+        ok = solver.stabilize(contacts, m, g, X[:2], None).feasible
+        G.nodes[v]["supported"] = ok
+        if ok:
+            rests.add(node.layer)
+    unsupported = 0
+    for v, node in G.nodes(data="node"):
+        G.nodes[v]["support_cost"] = 0.0
+        if G.nodes[v]["supported"] is False:
+            unsupported += 1
+            if cost and node.layer in rests:
+                G.nodes[v]["support_cost"] = cost
+                for _, _, d in G.in_edges(v, data=True):
+                    d["weight"] += cost
+    return unsupported
+
+
+def _first_blocked_layer(b: _Builder) -> int | None:
+    """The first layer ``i`` whose successor layer no path from the start reaches (``None``
+    when every layer is reached)."""
+    reach = nx.descendants(b.G, b.start) | {b.start}
+    layers = {b.nodes[n].layer for n in reach}
+    for i in range(len(b.path) - 1):
+        if i + 1 not in layers:
+            return i
+    return None
 
 
 def _no_path_reason(b: _Builder) -> str:

@@ -32,7 +32,11 @@ Stabilisability
     bound refutes it: for a direction ``lam`` with ``lam . w <= 0`` for every wrench the
     environment can apply, equilibrium needs the fingers' support values (their largest
     ``lam . w`` within cone and bound, in closed form) to sum to at least ``-lam . w_g``
-    (:class:`_Bound`). Sets are solved once, unordered (fingers are identical).
+    (:class:`_Bound`). Sets are solved once, unordered (fingers are identical). Eqs. (1)-(3) do
+    not change when the object, its contacts and the fingers are translated together, so poses
+    with the same :func:`force_key` (angle, environment contacts relative to the centre of mass,
+    modes, motion direction) share every answer: a box carried without turning, or slid along a
+    surface, is solved once for all its poses.
 
 Edges
     *Transit* ``(j, C) <-> (j, D)``: for every finger ``c_i = d_i`` or one of them is ``None``
@@ -442,6 +446,23 @@ class _Context:
         self._p_O = np.array([p.p_O for p in points]).reshape(-1, 2)
         self._n_O = np.array([p.n_O for p in points]).reshape(-1, 2)
         self._fc: dict[FingerSet, bool] = {}
+        self._stable_memo: dict[tuple, dict[FingerSet, bool]] = {}
+        self._transfer_memo: dict[tuple, dict[FingerSet, bool]] = {}
+        self.reused = 0
+
+    def stable_memo(self, pd: _PoseData) -> dict[FingerSet, bool]:
+        """The stabilisability answers shared by every pose with the same :func:`force_key`."""
+        return self._stable_memo.setdefault(force_key(pd.X, pd.env), {})
+
+    def transfer_memo(self, tr: _Transfer, pd: _PoseData) -> dict[FingerSet, bool] | None:
+        """The transfer answers shared by every motion with the same :func:`force_key` (start
+        pose, environment contacts with their modes, motion direction); ``None`` when the
+        motion has no transfers."""
+        if tr.env is None:
+            return None
+        extra = ("grasp",) if tr.prehensile else tuple(_round(tr.motion.direction))
+        contacts = [] if tr.prehensile else tr.env
+        return self._transfer_memo.setdefault(force_key(pd.X, contacts, extra), {})
 
     def pose_data(self, index: int, X_WO: Pose, state: ContactState) -> _PoseData:
         X = np.asarray(X_WO, dtype=float)
@@ -486,8 +507,14 @@ class _Context:
     def classify(self, pd: _PoseData, n: int) -> None:
         """Fills ``pd.stable`` for every accessible finger set of size ``<= n`` (bottom-up)."""
         idx = pd.accessible_indices
+        memo = self.stable_memo(pd)
         for size in range(0, n + 1):
             for fs in itertools.combinations(idx, size):
+                known = memo.get(fs)
+                if known is not None:
+                    pd.stable[fs] = known
+                    self.reused += 1
+                    continue
                 if any(pd.stable[fs[:i] + fs[i + 1 :]] for i in range(size)):
                     pd.stable[fs] = True
                     self.inferred += 1
@@ -498,7 +525,7 @@ class _Context:
                     continue
                 sol = self.stabilize(pd, fs)
                 pd.solutions[fs] = sol
-                pd.stable[fs] = self._count(sol)
+                pd.stable[fs] = memo[fs] = self._count(sol)
 
     def force_closure(self, fs: FingerSet) -> bool:
         if fs not in self._fc:
@@ -509,6 +536,40 @@ class _Context:
                 self.scenario.object.polygon.radius,
             )
         return self._fc[fs]
+
+
+def _round(v: Iterable[float]) -> tuple[float, ...]:
+    return tuple(round(float(x), 9) + 0.0 for x in v)
+
+
+def force_key(X_WO: Pose, env: Sequence[ForceContact], extra: tuple = ()) -> tuple:
+    """What the force programs of finger sets at ``X_WO`` with environment contacts ``env``
+    depend on, up to 1e-9: the angle (finger points and normals turn with it), each
+    environment contact's point relative to the centre of mass, normal, friction, mode and slip
+    direction, and ``extra`` (the motion's direction). Eqs. (1)-(3) balance forces and torques
+    about the centre of mass, so they do not change when the whole arrangement is translated:
+    poses with equal keys (a grasped box carried without turning, a box slid along a surface)
+    have the same answer for every finger set, and one solve serves them all.
+
+    >>> a = force_key([0.0, 0.0, 0.1], [])
+    >>> a == force_key([0.3, -0.2, 0.1 + 2 * math.pi], []) and a != force_key([0, 0, 0.2], [])
+    True
+    """
+    X = np.asarray(X_WO, dtype=float)
+    th = round(math.remainder(float(X[2]), 2.0 * math.pi), 9) + 0.0
+    cs = tuple(
+        (
+            c.name,
+            c.kind,
+            c.mode,
+            c.mu,
+            _round(c.p_W - X[:2]),
+            _round(c.n_W),
+            None if c.slide_dir_W is None else _round(c.slide_dir_W),
+        )
+        for c in env
+    )
+    return (th, cs, extra)
 
 
 # -------------------------------------------------------------------------------- transfers
@@ -526,6 +587,7 @@ class _Transfer:
     bound: _Bound | None = None
     feasible: dict[FingerSet, bool] = field(default_factory=dict)
     solutions: dict[FingerSet, ForceSolution] = field(default_factory=dict)
+    memo: dict[FingerSet, bool] | None = None
 
     @property
     def report_type(self) -> str:
@@ -595,6 +657,13 @@ def _transfer_feasible(ctx: _Context, tr: _Transfer, pd: _PoseData, fs: FingerSe
         return False
     if fs in tr.feasible:
         return tr.feasible[fs]
+    if tr.memo is None:
+        tr.memo = ctx.transfer_memo(tr, pd)
+    known = tr.memo.get(fs)
+    if known is not None:
+        ctx.reused += 1
+        tr.feasible[fs] = known
+        return known
     if any(tr.feasible.get(fs[:i] + fs[i + 1 :], False) for i in range(len(fs))):
         ctx.inferred += 1
         tr.feasible[fs] = True
@@ -610,7 +679,7 @@ def _transfer_feasible(ctx: _Context, tr: _Transfer, pd: _PoseData, fs: FingerSe
         return False
     sol = _transfer_solve(ctx, tr, pd, fs)
     tr.solutions[fs] = sol
-    tr.feasible[fs] = ctx._count(sol)
+    tr.feasible[fs] = tr.memo[fs] = ctx._count(sol)
     return tr.feasible[fs]
 
 
@@ -758,6 +827,7 @@ class RobotContactCounts:
         programs_solved: force programs solved by Clarabel.
         inferred: feasibility answers taken from a feasible subset without a solve.
         refuted: finger sets shown infeasible by a support-function bound without a solve.
+        reused: answers taken from an earlier pose or motion with the same :func:`force_key`.
         numerical_failures: programs Clarabel could not answer (counted infeasible).
         clarabel_time_s: Clarabel's own solve time summed over those programs.
         solver_time_s: wall time spent in the force solver (building data, solving, decoding).
@@ -771,6 +841,7 @@ class RobotContactCounts:
     programs_solved: int = 0
     inferred: int = 0
     refuted: int = 0
+    reused: int = 0
     numerical_failures: int = 0
     clarabel_time_s: float = 0.0
     solver_time_s: float = 0.0
@@ -789,6 +860,7 @@ class RobotContactCounts:
             "programs_solved": self.programs_solved,
             "inferred": self.inferred,
             "refuted": self.refuted,
+            "reused": self.reused,
             "numerical_failures": self.numerical_failures,
             "clarabel_time_s": self.clarabel_time_s,
             "solver_time_s": self.solver_time_s,
@@ -932,6 +1004,7 @@ def plan_robot_contacts(
             programs_solved=solver.programs_solved - solved0,
             inferred=ctx.inferred,
             refuted=ctx.refuted,
+            reused=ctx.reused,
             numerical_failures=ctx.numerical_failures,
             clarabel_time_s=solver.clarabel_time_s - clar0,
             solver_time_s=solver.total_time_s - total0,

@@ -1139,10 +1139,11 @@ def fewest_steps_path(
     G: nx.DiGraph, source: Hashable, target: Hashable, node_cost: Callable[[Hashable], float]
 ) -> list | None:
     """A path with the fewest edges from ``source`` to ``target``; among those, the least
-    summed ``node_cost`` of the nodes after ``source``. ``None`` if there is none.
+    summed ``node_cost`` (>= 0) of the nodes after ``source``. ``None`` if there is none.
 
-    Breadth-first by layers: a node first reached in layer ``L`` keeps the cheapest predecessor
-    of layer ``L - 1`` (lexicographic (steps, cost), exact). Ties keep the first found.
+    ``networkx`` Dijkstra with edge weight ``B + node_cost(v)`` for an edge into ``v``, ``B``
+    larger than any path's summed node cost (``1 + |V| max node_cost``): a path with fewer edges
+    always weighs less, so the order is exactly lexicographic (steps, cost).
 
     >>> G = nx.DiGraph([("s", "a"), ("s", "b"), ("a", "t"), ("b", "t"), ("s", "c"), ("c", "d")])
     >>> G.add_edge("d", "t")
@@ -1153,28 +1154,12 @@ def fewest_steps_path(
     """
     if source not in G or target not in G:
         return None
-    best: dict[Hashable, tuple[float, Hashable | None]] = {source: (0.0, None)}
-    layer = [source]
-    adj = G._adj  # successors, without building view objects per node
-    while layer and target not in best:
-        nxt: dict[Hashable, tuple[float, Hashable]] = {}
-        for u in layer:
-            cu = best[u][0]
-            for v in adj[u]:
-                if v in best:
-                    continue
-                c = cu + node_cost(v)
-                old = nxt.get(v)
-                if old is None or c < old[0]:
-                    nxt[v] = (c, u)
-        best.update(nxt)
-        layer = list(nxt)
-    if target not in best:
+    cost = {v: node_cost(v) for v in G}
+    big = 1.0 + len(cost) * max(cost.values(), default=0.0)
+    try:
+        return nx.dijkstra_path(G, source, target, weight=lambda u, v, d: big + cost[v])
+    except nx.NetworkXNoPath:
         return None
-    path = [target]
-    while path[-1] != source:
-        path.append(best[path[-1]][1])
-    return path[::-1]
 
 
 def _add_pose_nodes(G: nx.DiGraph, pd: _PoseData, n: int, counts: dict[str, int]) -> None:

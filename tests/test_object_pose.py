@@ -3,6 +3,7 @@ every returned motion re-checked independently of the planner's own checks."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from dataclasses import replace
@@ -21,6 +22,7 @@ from hierplan.contacts import (
 )
 from hierplan.geometry import ConvexPolygon, Feature, rotate_pose_about, wrap_angle
 from hierplan.planners.object_pose import (
+    UNSTABLE_POSE_COST_M,
     MotionChecker,
     OPGStatus,
     Primitive,
@@ -31,6 +33,11 @@ from hierplan.planners.object_pose import (
     pc_gaps,
     plan_object_poses,
     primitive_key,
+)
+from hierplan.programs.force_feasibility import (
+    build_stabilization_program,
+    environment_force_contacts,
+    solve,
 )
 from hierplan.programs.geometric_validity import ValidityChecker, sample_pc_pose
 from hierplan.scenario import Obstacle, Scenario
@@ -239,6 +246,50 @@ def test_lazy_checking_gives_the_eager_graph_and_path(tumble, shelf, name: str, 
         assert [primitive_key(p) for p in dl["connection"].primitives] == [
             primitive_key(p) for p in d["connection"].primitives
         ]
+
+
+def _stable_by_fresh_program(sc: Scenario, X, state) -> bool:  # noqa: ANN001
+    """Gravity held by the state's environment contacts alone: a freshly built eqs. (1)-(2)."""
+    env = environment_force_contacts(sc, np.asarray(X), state)
+    h = build_stabilization_program(env, sc.object.mass, sc.gravity, np.asarray(X)[:2], None)
+    return solve(h, diagnose=False).feasible
+
+
+def test_support_marks_agree_with_a_fresh_stabilization_program(shelf: Scenario) -> None:
+    res = plan_object_poses(shelf, SHELF_PATH, seed=0, poses_per_state=10)
+    G = res.graph
+    marks = nx.get_node_attributes(G, "supported")
+    assert set(marks) == set(G.nodes)
+    for n, node in G.nodes(data="node"):
+        if not node.state:
+            assert marks[n] is None and G.nodes[n]["support_cost"] == 0.0
+        else:
+            assert marks[n] == _stable_by_fresh_program(shelf, node.pose, node.state)
+    assert res.counts.unstable_nodes == sum(1 for v in marks.values() if v is False) > 0
+    # the penalty is on the edges into unsupported nodes of layers where some node rests
+    rests = {G.nodes[n]["node"].layer for n, v in marks.items() if v}
+    for _, v, d in G.edges(data=True):
+        pen = UNSTABLE_POSE_COST_M if marks[v] is False and G.nodes[v]["node"].layer in rests else 0
+        assert d["weight"] == pytest.approx(d["connection"].cost + pen, abs=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_shelf_box_is_lifted_where_it_rests_on_the_board(shelf: Scenario, seed: int) -> None:
+    """Known answer: the box's centre of mass is over the board (x <= 0.10) only for part of
+    the slide. By the pose metric alone the shortest path slides it until it hangs on the
+    board's edge and lifts it there; with the support cost it is lifted where it rests."""
+    lift_x = {}
+    for cost in (UNSTABLE_POSE_COST_M, 0.0):
+        res = plan_object_poses(
+            shelf, SHELF_PATH, seed=seed, poses_per_state=10, unstable_pose_cost=cost
+        )
+        assert res, res.reason
+        lifts = [a for a, b in itertools.pairwise(res.path) if a.state and not b.state]
+        assert len(lifts) == 1
+        a = lifts[0]
+        lift_x[cost] = float(a.pose[0])
+        assert _stable_by_fresh_program(shelf, a.pose, a.state) == (cost > 0)
+    assert lift_x[UNSTABLE_POSE_COST_M] <= 0.10 < lift_x[0.0]
 
 
 def test_same_seed_same_path(tumble: Scenario) -> None:

@@ -40,6 +40,7 @@ from hierplan.planners.robot_contact import (
     accessible_points,
     fewest_steps_path,
     finger_support,
+    force_key,
     is_force_closure,
     plan_robot_contacts,
     polar_directions,
@@ -413,6 +414,46 @@ def test_transfer_edges_equal_brute_force(tumble):
         got = {(u, v) for u, v, d in G.edges(data=True) if d["kind"] == "transfer" and u[0] == j}
         assert got == want
         assert got, "the tumble rotation must be realisable by some finger contacts"
+
+
+@pytest.mark.parametrize("which", ["tumble", "shelf"])
+def test_answers_shared_by_translated_poses_change_nothing(which, request, monkeypatch):
+    """force_key sharing is exact: with it switched off the graph and the steps are the same,
+    and more programs are solved. On the shelf the grasped carry keeps the angle, so its poses
+    share their answers."""
+    sc = request.getfixturevalue(which)
+    poses, motions = tumble_path(sc) if which == "tumble" else shelf_path(sc)
+    shared = plan_robot_contacts(sc, poses, motions, surface_discretization=20)
+    monkeypatch.setattr(_Context, "stable_memo", lambda self, pd: {})
+    monkeypatch.setattr(
+        _Context, "transfer_memo", lambda self, tr, pd: None if tr.env is None else {}
+    )
+    alone = plan_robot_contacts(sc, poses, motions, surface_discretization=20)
+    assert shared and alone
+    assert alone.counts.reused == 0
+    assert set(shared.graph.nodes) == set(alone.graph.nodes)
+    assert set(shared.graph.edges) == set(alone.graph.edges)
+    assert [(s.kind, s.pose_index, s.finger_points) for s in shared.steps] == [
+        (s.kind, s.pose_index, s.finger_points) for s in alone.steps
+    ]
+    for a, b in zip(shared.steps, alone.steps, strict=True):
+        for fa, fb in zip(a.fingers, b.fingers, strict=True):
+            assert (fa is None) == (fb is None)
+            if fa is not None:
+                np.testing.assert_allclose(fa.f_W, fb.f_W, atol=1e-6)
+    if which == "shelf":
+        assert shared.counts.reused > 0
+        assert shared.counts.programs_solved < alone.counts.programs_solved
+
+
+def test_force_key_ignores_translation_only():
+    env = [finger_contact("table:0", np.array([0.1, 0.0]), np.array([0.0, 1.0]), 0.5)]
+    moved = [finger_contact("table:0", np.array([0.4, 0.2]), np.array([0.0, 1.0]), 0.5)]
+    a = force_key(np.array([0.0, 0.05, 0.3]), env)
+    assert a == force_key(np.array([0.3, 0.25, 0.3]), moved)  # everything shifted by (0.3, 0.2)
+    assert a != force_key(np.array([0.0, 0.05, 0.3]), moved)  # the contact moved, not the object
+    assert a != force_key(np.array([0.0, 0.05, 0.31]), env)  # turned
+    assert a != force_key(np.array([0.0, 0.05, 0.3]), env, (1.0, 0.0, 0.0))  # another motion
 
 
 # ----------------------------------------------------------------------- plans and checks

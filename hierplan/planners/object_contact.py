@@ -22,14 +22,15 @@ joins (from the box pushed into the corner of table and block straight to its si
 the block's corner: the table contact must break and the block contact shrink at once), and the
 shortest paths use such transitions and measure-zero states (a corner balanced on a corner), so
 the object-pose stage fails on them one after the other. The default, ``robust``, is a
-least-cost search (:func:`best_first_paths`, A* over simple paths) where an edge costs one
-transition, plus half the :func:`state_penalty` of each end (vertex-vertex contacts, states
-without freedom), plus :data:`UNREALISED_COST` when the edge has no *transition witness*: a pose
-of each piece joined by one checked primitive of the object-pose stage's transition generators
-(:class:`EdgeWitnesses`, :class:`~hierplan.planners.object_pose.Transitions`). Witnesses are
-looked for lazily, only for edges of partial paths the search takes from its queue, and
-memoised per edge; the graphs keep every edge for reporting. ``bfs`` keeps the fewest
-transitions first and breaks ties by the penalties (scaled by :data:`BFS_TIE_BREAK`).
+least-cost search (:func:`best_first_paths`: Yen's simple paths, costs evaluated lazily) where
+an edge costs one transition, plus half the :func:`state_penalty` of each end (vertex-vertex
+contacts, states without freedom), plus :data:`UNREALISED_COST` when the edge has no
+*transition witness*: a pose of each piece joined by one checked primitive of the object-pose
+stage's transition generators (:class:`EdgeWitnesses`,
+:class:`~hierplan.planners.object_pose.Transitions`). Witnesses are looked for lazily, only for
+edges of the paths the search would give next, and memoised per edge; the graphs keep every
+edge for reporting. ``bfs`` keeps the fewest transitions first and breaks ties by the penalties
+(scaled by :data:`BFS_TIE_BREAK`).
 
 **Pieces.** Containment compares features, not places: ``(table, e0, e2)`` (standing on the
 table top) contains ``(table, v1, v2)`` (a corner on the table's far end) wherever the box
@@ -73,7 +74,6 @@ goal pose in the free state is then an invalid start or goal.
 
 from __future__ import annotations
 
-import heapq
 import itertools
 import math
 import time
@@ -81,6 +81,7 @@ import zlib
 from collections.abc import Callable, Hashable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import Any
 
 import networkx as nx
 import numpy as np
@@ -1374,16 +1375,16 @@ def best_first_paths(
 ) -> Iterator[tuple[list[Hashable], float]]:
     """Simple paths from ``start`` to ``goal`` in order of cost, evaluating edge costs lazily.
 
-    An A* search over partial paths (solver-free: every cost is a callable). A path's cost is
-    the sum of ``cost(u, v)`` over its edges; ``optimistic(u, v) <= cost(u, v)`` is a cheap
-    lower bound (``cost`` defaults to it). Partial paths are queued with optimistic edge
-    costs; ``cost`` of an edge is called only when a partial path ending with it is taken
-    from the queue, which re-queues the path with the true cost. The heuristic is the
-    optimistic distance to ``goal`` (Dijkstra), a consistent lower bound, so complete paths
-    come out in non-decreasing true cost, each once. ``banned(path)`` (a tuple of nodes, read
-    as the iteration goes) drops a partial path and all its extensions; ``cost`` may return
-    ``math.inf`` to drop an edge. Ties go to the longer partial path, then to the order of
-    insertion, which follows ``order`` over the neighbours: nothing depends on hashing.
+    A path's cost is the sum of ``cost(u, v)`` over its edges; ``optimistic(u, v) <=
+    cost(u, v)`` is a cheap lower bound (``cost`` defaults to it; ``math.inf`` drops an edge).
+    Lazy Yen: ``networkx.shortest_simple_paths`` (Yen's algorithm) runs with the true cost of
+    the edges evaluated so far and the optimistic cost of the others. When the next path it
+    gives has edges not evaluated yet, their ``cost`` is evaluated (once per edge); if one
+    differs from the weight it had, the iteration restarts on the new weights. A path whose
+    edges are all evaluated costs what it weighs, and every path not given yet weighs at least
+    as much, so the paths come out in non-decreasing true cost, each once. ``banned(path)`` (a
+    tuple of nodes, read as the iteration goes) skips a path. Ties follow the graph's insertion
+    order, rebuilt from ``order`` over nodes and edges: nothing depends on hashing.
 
     >>> G = nx.Graph([("s", "a"), ("a", "g"), ("s", "b"), ("b", "g"), ("s", "g")])
     >>> w = {frozenset(e): c for e, c in ((("s", "g"), 5), (("s", "a"), 1), (("a", "g"), 1),
@@ -1396,42 +1397,55 @@ def best_first_paths(
     """
     if start not in graph or goal not in graph:
         return
-    lazy = cost is not None
-    order = order or (lambda n: ())
-    h = nx.single_source_dijkstra_path_length(graph, goal, weight=lambda a, b, _: optimistic(b, a))
-    if start not in h:
-        return
-    neighbours: dict[Hashable, list[Hashable]] = {}
-    tie = itertools.count()
-    # (f, -length, tie, path, cost without the last edge, cost of the last edge, exact?)
-    heap: list[tuple[float, int, int, tuple[Hashable, ...], float, float, bool]] = [
-        (h[start], -1, next(tie), (start,), 0.0, 0.0, True)
-    ]
-    while heap:
-        if expired is not None and expired():
-            return
-        _, _, _, path, g0, w, exact = heapq.heappop(heap)
-        if not exact:
-            c = cost(path[-2], path[-1])  # type: ignore[misc]
-            if not math.isinf(c):
-                f = g0 + c + h[path[-1]]
-                heapq.heappush(heap, (f, -len(path), next(tie), path, g0, c, True))
-            continue
-        if banned is not None and banned(path):
-            continue
-        g = g0 + w
-        u = path[-1]
-        if u == goal:
-            yield list(path), g
-            continue
-        if u not in neighbours:
-            neighbours[u] = sorted((v for v in graph[u] if v in h), key=order)
-        for v in neighbours[u]:
-            if v in path:
-                continue
+    if order is not None:
+        H = nx.Graph()
+        H.add_nodes_from(sorted(graph.nodes, key=order))
+        ends = (tuple(sorted((u, v), key=order)) for u, v in graph.edges)
+        H.add_edges_from(sorted(ends, key=lambda e: (order(e[0]), order(e[1]))))
+    else:
+        H = graph
+    known: dict[frozenset, float] = {}
+
+    def weight(u: Hashable, v: Hashable, _: Any) -> float | None:
+        c = known.get(frozenset((u, v)))
+        if c is None:
             c = optimistic(u, v)
-            entry = (g + c + h[v], -len(path) - 1, next(tie), (*path, v), g, c, not lazy)
-            heapq.heappush(heap, entry)
+        return None if math.isinf(c) else c
+
+    given: set[tuple[Hashable, ...]] = set()
+    while True:
+        restart = False
+        try:
+            for path in nx.shortest_simple_paths(H, start, goal, weight=weight):
+                if expired is not None and expired():
+                    return
+                t = tuple(path)
+                if t in given or (banned is not None and banned(t)):
+                    continue
+                new = [
+                    (u, v)
+                    for u, v in itertools.pairwise(path)
+                    if cost is not None and frozenset((u, v)) not in known
+                ]
+                changed = False
+                for u, v in new:
+                    before = weight(u, v, None)
+                    known[frozenset((u, v))] = c = float(cost(u, v))  # type: ignore[misc]
+                    changed |= (None if math.isinf(c) else c) != before
+                if changed:
+                    restart = True  # the weights Yen's iteration ran on are stale
+                    break
+                given.add(t)
+                yield (
+                    path,
+                    float(
+                        sum(weight(u, v, None) for u, v in itertools.pairwise(path))  # type: ignore[misc]
+                    ),
+                )
+        except nx.NetworkXNoPath:
+            return
+        if not restart:
+            return
 
 
 class EdgeWitnesses:

@@ -1375,8 +1375,9 @@ def best_first_paths(
 ) -> Iterator[tuple[list[Hashable], float]]:
     """Simple paths from ``start`` to ``goal`` in order of cost, evaluating edge costs lazily.
 
-    A path's cost is the sum of ``cost(u, v)`` over its edges; ``optimistic(u, v) <=
-    cost(u, v)`` is a cheap lower bound (``cost`` defaults to it; ``math.inf`` drops an edge).
+    A path's cost is the sum of ``cost(u, v)`` over its edges (symmetric); ``optimistic(u, v)
+    <= cost(u, v)`` is a lower bound (``cost`` defaults to it; ``math.inf`` drops an edge), asked
+    once per edge.
     Lazy Yen: ``networkx.shortest_simple_paths`` (Yen's algorithm) runs with the true cost of
     the edges evaluated so far and the optimistic cost of the others. When the next path it
     gives has edges not evaluated yet, their ``cost`` is evaluated (once per edge); if one
@@ -1404,12 +1405,15 @@ def best_first_paths(
         H.add_edges_from(sorted(ends, key=lambda e: (order(e[0]), order(e[1]))))
     else:
         H = graph
-    known: dict[frozenset, float] = {}
+    known: dict[tuple[Hashable, Hashable], float] = {}  # true costs, both orientations
+    bound: dict[tuple[Hashable, Hashable], float] = {}  # optimistic costs, asked once
 
     def weight(u: Hashable, v: Hashable, _: Any) -> float | None:
-        c = known.get(frozenset((u, v)))
+        c = known.get((u, v))
         if c is None:
-            c = optimistic(u, v)
+            c = bound.get((u, v))
+            if c is None:
+                c = bound[(u, v)] = bound[(v, u)] = optimistic(u, v)
         return None if math.isinf(c) else c
 
     given: set[tuple[Hashable, ...]] = set()
@@ -1425,12 +1429,12 @@ def best_first_paths(
                 new = [
                     (u, v)
                     for u, v in itertools.pairwise(path)
-                    if cost is not None and frozenset((u, v)) not in known
+                    if cost is not None and (u, v) not in known
                 ]
                 changed = False
                 for u, v in new:
                     before = weight(u, v, None)
-                    known[frozenset((u, v))] = c = float(cost(u, v))  # type: ignore[misc]
+                    known[(u, v)] = known[(v, u)] = c = float(cost(u, v))  # type: ignore[misc]
                     changed |= (None if math.isinf(c) else c) != before
                 if changed:
                     restart = True  # the weights Yen's iteration ran on are stale

@@ -388,41 +388,61 @@ def build_geometric_validity_program(
                 c = float(n @ obs.vertices[j])
                 obs_on = set(obs.edge_endpoints(j))
                 obj_on = set(poly.feature_vertices(pc.object))
-                add("contact", n @ P[i] - c == 0, f"contact[{pc}]: object v{i} on {name} e{j}")
+                add(
+                    "contact", _dot2(n, P[i]) - c == 0, f"contact[{pc}]: object v{i} on {name} e{j}"
+                )
                 if pc.kind == "edge-edge" and th_fixed is None:
                     i2 = (i + 1) % poly.n
                     add(
-                        "contact", n @ P[i2] - c == 0, f"contact[{pc}]: object v{i2} on {name} e{j}"
+                        "contact",
+                        _dot2(n, P[i2]) - c == 0,
+                        f"contact[{pc}]: object v{i2} on {name} e{j}",
                     )
                 a = obs.vertices[j]
                 L = float(obs.edge_lengths[j])
                 u = obs.edge_vectors[j] / L
                 if pc.kind == "vertex-edge":
-                    add("range", u @ (P[i] - a) >= m, f"range[{pc}]: v{i} past {name} v{j}")
                     add(
                         "range",
-                        u @ (P[i] - a) <= L - m,
+                        _dot2(u, _sub2(P[i], a)) >= m,
+                        f"range[{pc}]: v{i} past {name} v{j}",
+                    )
+                    add(
+                        "range",
+                        _dot2(u, _sub2(P[i], a)) <= L - m,
                         f"range[{pc}]: v{i} before the end of e{j}",
                     )
                 else:
                     i2 = (i + 1) % poly.n
-                    add("range", u @ (P[i] - a) >= m, f"range[{pc}]: overlap at object v{i}")
-                    add("range", u @ (P[i2] - a) <= L - m, f"range[{pc}]: overlap at object v{i2}")
+                    add(
+                        "range",
+                        _dot2(u, _sub2(P[i], a)) >= m,
+                        f"range[{pc}]: overlap at object v{i}",
+                    )
+                    add(
+                        "range",
+                        _dot2(u, _sub2(P[i2], a)) <= L - m,
+                        f"range[{pc}]: overlap at object v{i2}",
+                    )
             elif pc.object.is_edge:  # edge-vertex: the object edge's line
                 n_O = poly.normals[i]
-                n = -np.array([c_th * n_O[0] - s_th * n_O[1], s_th * n_O[0] + c_th * n_O[1]])
-                c = n @ P[i]
+                n = np.array([s_th * n_O[1] - c_th * n_O[0], -(s_th * n_O[0]) - c_th * n_O[1]])
+                c = _dot2(n, P[i])
                 obj_on = set(poly.edge_endpoints(i))
                 obs_on = {j}
                 q = obs.vertices[j]
-                add("contact", n @ q - c == 0, f"contact[{pc}]: {name} v{j} on object e{i}")
+                add("contact", _dot2(n, q) - c == 0, f"contact[{pc}]: {name} v{j} on object e{i}")
                 Li = float(poly.edge_lengths[i])
                 u_O = poly.edge_vectors[i] / Li
                 u = np.array([c_th * u_O[0] - s_th * u_O[1], s_th * u_O[0] + c_th * u_O[1]])
-                add("range", u @ (q - P[i]) >= m, f"range[{pc}]: {name} v{j} past object v{i}")
                 add(
                     "range",
-                    u @ (q - P[i]) <= Li - m,
+                    _dot2(u, _sub2(q, P[i])) >= m,
+                    f"range[{pc}]: {name} v{j} past object v{i}",
+                )
+                add(
+                    "range",
+                    _dot2(u, _sub2(q, P[i])) <= Li - m,
                     f"range[{pc}]: {name} v{j} before the end of e{i}",
                 )
             else:  # vertex-vertex: a line through the obstacle vertex
@@ -433,7 +453,7 @@ def build_geometric_validity_program(
                 )
                 n = np.array([cos(sep[0]), sin(sep[0])])
                 q = obs.vertices[j]
-                c = n @ q
+                c = _dot2(n, q)
                 obj_on, obs_on = {i}, {j}
                 for k in range(2):
                     add(
@@ -443,10 +463,10 @@ def build_geometric_validity_program(
                     )
         for i, p in enumerate(P):
             if i not in obj_on:
-                add("separation", n @ p - c >= m, f"separation[{name}]: object v{i}")
+                add("separation", _dot2(n, p) - c >= m, f"separation[{name}]: object v{i}")
         for j, q in enumerate(obs.vertices):
             if j not in obs_on:
-                formula = n @ q - c <= (-m if pc else 0.0)
+                formula = _dot2(n, q) - c <= (-m if pc else 0.0)
                 if isinstance(formula, bool | np.bool_):  # the obstacle's own, constant line
                     if not formula:
                         raise ValueError(f"{name} v{j} lies within the margin of {pc}'s line")
@@ -464,6 +484,17 @@ def build_geometric_validity_program(
         state=state,
         obstacles=names,
     )
+
+
+def _dot2(a, b):  # noqa: ANN001, ANN202 - floats or symbolic expressions
+    """``a . b`` for 2-vectors by scalar arithmetic: numpy's ``@`` on arrays of symbolic
+    expressions runs a float loop that reports stale floating-point flags as warnings."""
+    return a[0] * b[0] + a[1] * b[1]
+
+
+def _sub2(a, b) -> tuple:  # noqa: ANN001
+    """``a - b`` for 2-vectors by scalar arithmetic (see :func:`_dot2`)."""
+    return (a[0] - b[0], a[1] - b[1])
 
 
 def _ipopt_options() -> SolverOptions:

@@ -64,6 +64,10 @@ class PlanFileError(ValueError):
         lines = [f"{file}: {f}: {m}" if f else f"{file}: {m}" for f, m in self.problems]
         super().__init__("\n".join(lines))
 
+    def __reduce__(self) -> tuple:
+        # rebuilt from its own arguments (the default passes the message as ``file``)
+        return (type(self), (self.file, self.problems))
+
 
 # ------------------------------------------------------------------------------------- records
 

@@ -53,6 +53,9 @@ class ScenarioError(ValueError):
         self.problems = list(problems)
         super().__init__("\n".join(str(p) for p in self.problems))
 
+    def __reduce__(self) -> tuple:
+        return (type(self), (self.problems,))
+
 
 @dataclass(frozen=True)
 class ObjectSpec:

@@ -196,3 +196,13 @@ def test_read_plan_errors(tmp_path):
     top.write_text("[1, 2]")
     with pytest.raises(PlanFileError, match="must be an object, got a list"):
         read_plan(top)
+
+
+def test_plan_file_error_survives_pickling():
+    import pickle
+
+    err = _error(_mutate(lambda d: d["steps"][0].update(kind="jump")), "p.json")
+    again = pickle.loads(pickle.dumps(err))
+    assert isinstance(again, PlanFileError)
+    assert (again.file, again.problems, str(again)) == (err.file, err.problems, str(err))
+    assert again.problems and again.file == "p.json"

@@ -288,3 +288,15 @@ def test_names_must_match_whole():
     # A regular expression's $ also matches before a final newline; names must not end in one.
     with pytest.raises(ScenarioError, match=r"name: must match \[a-z0-9_-\]\+, got 'minimal\\n'"):
         loads_scenario(MINIMAL.replace("name: minimal", 'name: "minimal\\n"'))
+
+
+def test_scenario_error_survives_pickling():
+    """Errors cross process boundaries (worker pools) with their problems intact."""
+    import pickle
+
+    path = BROKEN / f"{CASES[0]}.yaml"
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    again = pickle.loads(pickle.dumps(info.value))
+    assert isinstance(again, ScenarioError)
+    assert again.problems == info.value.problems and str(again) == str(info.value)

@@ -259,7 +259,8 @@ class OPGCounts:
 
     Attributes:
         nodes: graph nodes (samples, transition and extension nodes, start and goal).
-        edges: directed graph edges (an in-layer connection counts twice, once per direction).
+        edges: directed graph edges when the path was found (an in-layer connection counts
+            twice, once per direction), the ``unchecked_edges`` included.
         sampled: nodes from pose sampling.
         transition: nodes made by transition perturbations.
         extension: free-state nodes pushed along the tangents of broken contacts.

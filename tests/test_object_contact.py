@@ -279,6 +279,26 @@ def test_best_first_paths_on_a_toy_graph():
     )
     assert all(p[:2] != ["s", "c"] for p, _ in banned)
     assert list(best_first_paths(G, "s", "x", lambda u, v: 1.0)) == []
+    # edges hidden as the iteration goes: later paths never use them, earlier ones stay given
+    bans: set[frozenset] = set()
+    it = best_first_paths(
+        G,
+        "s",
+        "g",
+        lambda u, v: 1.0,
+        cost,
+        order=str,
+        hidden=lambda u, v: frozenset((u, v)) in bans,
+        bans=lambda: len(bans),
+    )
+    p0, _ = next(it)
+    bans.add(frozenset(p0[:2]))  # its first edge
+    rest = [p for p, _ in it]
+    assert rest and all(frozenset(p[:2]) not in bans for p in rest)
+    assert p0 not in rest
+    assert {tuple(p) for p in rest} == {
+        tuple(p) for _, p in expected if p[:2] != p0[:2] and p != p0
+    }
 
 
 def test_equal_seeds_give_equal_graphs(tumble):

@@ -33,6 +33,7 @@ from hierplan.planners.object_pose import (
     pc_gaps,
     plan_object_poses,
     primitive_key,
+    support_costs,
 )
 from hierplan.programs.force_feasibility import (
     build_stabilization_program,
@@ -246,6 +247,45 @@ def test_lazy_checking_gives_the_eager_graph_and_path(tumble, shelf, name: str, 
         assert [primitive_key(p) for p in dl["connection"].primitives] == [
             primitive_key(p) for p in d["connection"].primitives
         ]
+
+
+@pytest.mark.parametrize("bad_in", [-1, 3])
+def test_lazy_and_eager_builds_fail_alike(tumble, monkeypatch, bad_in: int) -> None:  # noqa: ANN001
+    """Motions made to fail (every in-state motion, or those of one layer, and the transition
+    into the last state): a lazy build reports the blocked transition and the reason an eager
+    one does, though it built further before its checks."""
+    orig = MotionChecker.states_ok
+    P = TUMBLE_PATH
+
+    def failing(self, items):  # noqa: ANN001, ANN202
+        ok = orig(self, items)
+        for k, (_, a, b) in enumerate(items):
+            in_state = a == b and (bad_in < 0 or a == P[bad_in])
+            if in_state or {a, b} == {P[7], P[8]}:
+                ok[k] = False
+        return ok
+
+    monkeypatch.setattr(MotionChecker, "states_ok", failing)
+    lazy = plan_object_poses(tumble, P, seed=0, poses_per_state=5)
+    eager = plan_object_poses(tumble, P, seed=0, poses_per_state=5, lazy=False)
+    assert lazy.status is eager.status is OPGStatus.NO_PATH
+    assert lazy.blocked == eager.blocked and lazy.blocked is not None
+    assert lazy.reason == eager.reason
+    assert lazy.counts.unchecked_edges == 0  # everything was checked to find the front
+
+
+def test_next_path_counts_follow_the_checks(shelf: Scenario) -> None:
+    first = plan_object_poses(shelf, SHELF_PATH, seed=0, poses_per_state=10)
+    assert first and first.counts.unchecked_edges > 0
+    second = first.next_path()  # checks every edge first
+    assert second and second.counts.unchecked_edges == 0
+    assert second.counts.edges == first.graph.number_of_edges()
+    assert second.counts.motions_checked > first.counts.motions_checked
+    # marking support twice changes no weight
+    G = first.graph
+    before = {(u, v): d["weight"] for u, v, d in G.edges(data=True)}
+    support_costs(shelf, G)
+    assert {(u, v): d["weight"] for u, v, d in G.edges(data=True)} == before
 
 
 def _stable_by_fresh_program(sc: Scenario, X, state) -> bool:  # noqa: ANN001

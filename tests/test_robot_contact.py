@@ -416,13 +416,22 @@ def test_transfer_edges_equal_brute_force(tumble):
         assert got, "the tumble rotation must be realisable by some finger contacts"
 
 
+def push_path(sc: Scenario, steps: int = 4) -> tuple[list[PN], list[Motion]]:
+    """The standing box pushed 1 cm at a time to the left along the table (one angle)."""
+    pts = [sc.X_WO_start - np.array([0.01 * i, 0.0, 0.0]) for i in range(steps + 1)]
+    poses = [PN(p, detect_contact_state(sc, p)) for p in pts]
+    motions = [translation(a.pose, b.pose) for a, b in itertools.pairwise(poses)]
+    return poses, motions
+
+
 @pytest.mark.parametrize("which", ["tumble", "shelf"])
 def test_answers_shared_by_translated_poses_change_nothing(which, request, monkeypatch):
     """force_key sharing is exact: with it switched off the graph and the steps are the same,
-    and more programs are solved. On the shelf the grasped carry keeps the angle, so its poses
-    share their answers."""
+    and more programs are solved. Shared: the tumble box pushed along the table, the shelf box
+    slid along its board and carried without turning."""
     sc = request.getfixturevalue(which)
-    poses, motions = tumble_path(sc) if which == "tumble" else shelf_path(sc)
+    poses, motions = push_path(sc) if which == "tumble" else shelf_path(sc)
+    assert len({p.state for p in poses}) == (1 if which == "tumble" else 4)
     shared = plan_robot_contacts(sc, poses, motions, surface_discretization=20)
     monkeypatch.setattr(_Context, "stable_memo", lambda self, pd: {})
     monkeypatch.setattr(
@@ -441,9 +450,8 @@ def test_answers_shared_by_translated_poses_change_nothing(which, request, monke
             assert (fa is None) == (fb is None)
             if fa is not None:
                 np.testing.assert_allclose(fa.f_W, fb.f_W, atol=1e-6)
-    if which == "shelf":
-        assert shared.counts.reused > 0
-        assert shared.counts.programs_solved < alone.counts.programs_solved
+    assert shared.counts.reused > 0
+    assert shared.counts.programs_solved < alone.counts.programs_solved
 
 
 def test_force_key_ignores_translation_only():

@@ -622,6 +622,18 @@ def _ranked_piece_paths(
             frozenset(e) in pairs for e in zip(states[:-1], states[1:], strict=True)
         )
 
+    start = r.start_piece
+
+    def hidden(p: Piece, q: Piece) -> bool:
+        # a banned pair, or a banned two-state prefix on an edge at the start (a simple path
+        # uses an edge at its start only as its first edge)
+        if pairs and frozenset((p.state, q.state)) in pairs:
+            return True
+        if prefixes and (p == start or q == start):
+            other = q if p == start else p
+            return (start.state, other.state) in prefixes
+        return False
+
     seen: set[tuple[ContactState, ...]] = set()
     for pieces, _ in best_first_paths(
         r.piece_graph,
@@ -632,6 +644,8 @@ def _ranked_piece_paths(
         banned=banned,
         order=piece_order,
         expired=expired,
+        hidden=hidden,
+        bans=lambda: (len(prefixes), len(pairs)),
     ):
         key = tuple(p.state for p in pieces)
         if key not in seen:
@@ -1372,6 +1386,8 @@ def best_first_paths(
     banned: Callable[[tuple[Hashable, ...]], bool] | None = None,
     order: Callable[[Hashable], tuple] | None = None,
     expired: Callable[[], bool] | None = None,
+    hidden: Callable[[Hashable, Hashable], bool] | None = None,
+    bans: Callable[[], Hashable] | None = None,
 ) -> Iterator[tuple[list[Hashable], float]]:
     """Simple paths from ``start`` to ``goal`` in order of cost, evaluating edge costs lazily.
 
@@ -1384,8 +1400,12 @@ def best_first_paths(
     differs from the weight it had, the iteration restarts on the new weights. A path whose
     edges are all evaluated costs what it weighs, and every path not given yet weighs at least
     as much, so the paths come out in non-decreasing true cost, each once. ``banned(path)`` (a
-    tuple of nodes, read as the iteration goes) skips a path. Ties follow the graph's insertion
-    order, rebuilt from ``order`` over nodes and edges: nothing depends on hashing.
+    tuple of nodes, read as the iteration goes) skips a path; ``hidden(u, v)`` removes an edge
+    from the search itself (so that Yen's iteration does not go through every path that uses a
+    banned edge one by one), and when ``bans()`` (a version of what the caller bans) changes
+    between two paths, the iteration restarts with the new hidden edges. Ties follow the
+    graph's insertion order, rebuilt from ``order`` over nodes and edges: nothing depends on
+    hashing.
 
     >>> G = nx.Graph([("s", "a"), ("a", "g"), ("s", "b"), ("b", "g"), ("s", "g")])
     >>> w = {frozenset(e): c for e, c in ((("s", "g"), 5), (("s", "a"), 1), (("a", "g"), 1),
@@ -1408,7 +1428,15 @@ def best_first_paths(
     known: dict[tuple[Hashable, Hashable], float] = {}  # true costs, both orientations
     bound: dict[tuple[Hashable, Hashable], float] = {}  # optimistic costs, asked once
 
+    hid: dict[tuple[Hashable, Hashable], bool] = {}  # hidden(u, v), for the current bans
+
     def weight(u: Hashable, v: Hashable, _: Any) -> float | None:
+        if hidden is not None:
+            h = hid.get((u, v))
+            if h is None:
+                h = hid[(u, v)] = hid[(v, u)] = hidden(u, v)
+            if h:
+                return None
         c = known.get((u, v))
         if c is None:
             c = bound.get((u, v))
@@ -1419,10 +1447,15 @@ def best_first_paths(
     given: set[tuple[Hashable, ...]] = set()
     while True:
         restart = False
+        version = None if bans is None else bans()
+        hid.clear()
         try:
             for path in nx.shortest_simple_paths(H, start, goal, weight=weight):
                 if expired is not None and expired():
                     return
+                if bans is not None and bans() != version:
+                    restart = True  # more edges to hide
+                    break
                 t = tuple(path)
                 if t in given or (banned is not None and banned(t)):
                     continue

@@ -314,9 +314,11 @@ class _PathSource:
         source: Any,
         target: Any,
         check: Any = None,
+        counts: OPGCounts | None = None,
     ) -> None:
         self._it: Iterator[list[Any]] | None = None
         self.graph, self.source, self.target = graph, source, target
+        self.counts = counts  # the builder's, kept current by ``check``
         self.avoided: set[tuple[Any, Any]] = set()
         self.given: set[tuple[Any, ...]] = set()
         self._check = check
@@ -1312,11 +1314,11 @@ class _Builder:
             G.add_edge(v, u, connection=rev, weight=rev.cost + G.nodes[u].get("support_cost", 0.0))
 
     def add_unchecked(self, u: int, v: int, options: list[Option], kind: str) -> None:
-        """Adds ``u <-> v`` unchecked: both directions carry ``lazy = (u, options, kind)`` and
-        the least cost of the options as weight (a lower bound: :meth:`check_edges` picks the
-        first option that passes, as :meth:`Transitions.select` does for checked edges)."""
+        """Adds ``u <-> v`` unchecked: both directions carry ``lazy = (u, options, kind, lb)``
+        and ``lb``, the least cost of the options, as weight (a lower bound: :meth:`check_edges`
+        picks the first option that passes, as :meth:`Transitions.select` does)."""
         lb = min(sum(motion_cost(p, self.radius) for p, _, _ in opt) for opt in options)
-        item = (u, options, kind)
+        item = (u, options, kind, lb)
         self.G.add_edge(u, v, lazy=item, weight=lb)
         self.G.add_edge(v, u, lazy=item, weight=lb)
         self.counts.unchecked_edges += 2
@@ -1330,10 +1332,11 @@ class _Builder:
             d = G.get_edge_data(u, v)
             if d is None or "lazy" not in d:
                 continue
-            a, options, kind = d["lazy"]
+            a, options, kind, _ = d["lazy"]
             pairs.setdefault((a, v if a == u else u), (options, kind))
         if not pairs:
             return
+        self._tick()
         keys = list(pairs)
         chosen = self.tr.select([pairs[k][0] for k in keys])
         for (a, b), c in zip(keys, chosen, strict=True):
@@ -1706,7 +1709,8 @@ def _replace_path(
     reason: str,
     t0: float,
 ) -> ObjectPoseResult:
-    counts = OPGCounts(**{**res.counts.__dict__})
+    live = res._source.counts if res._source is not None else None
+    counts = OPGCounts(**{**(live or res.counts).__dict__})
     if nodes is None:
         path, motions, gp = [], [], []
     else:
@@ -1850,19 +1854,28 @@ def plan_object_poses(
         b.G.remove_edges_from([(u, v) for u, v, lz in b.G.edges(data="lazy") if lz is not None])
         b.counts.unchecked_edges = 0
     counts = b.counts
-    if status is OPGStatus.FOUND and b.blocked is None:
-        counts.unstable_nodes = support_costs(scenario, b.G, unstable_pose_cost)
-    counts.nodes = b.G.number_of_nodes()
-    counts.nodes_per_layer = [len(ids) for ids in b.layers]
-    source = _PathSource(b.G, b.start, b.goal, b.check_edges)
+    source = _PathSource(b.G, b.start, b.goal, b.check_edges, counts)
     nodes = None
     blocked = None
-    if status is OPGStatus.FOUND and b.blocked is None:
-        nodes = source.next()
-        if nodes is None:
-            # no path: check everything, then find where the front stops, as an eager build would
-            source.check_all()
-            b.blocked = _first_blocked_layer(b)
+    if status is OPGStatus.FOUND:
+        try:
+            if b.blocked is None:
+                counts.unstable_nodes = support_costs(scenario, b.G, unstable_pose_cost)
+                nodes = source.next()
+            if nodes is None:
+                # no path (or a front stopped with unchecked edges counted as connections):
+                # check everything, then find where the front stops, as an eager build does
+                source.check_all()
+                b.blocked = _first_blocked_layer(b)
+        except _TimeoutError:
+            status = OPGStatus.TIMEOUT
+            reason = f"time limit of {limit:g} s reached searching the OPG"
+            b.G.remove_edges_from([(u, v) for u, v, lz in b.G.edges(data="lazy") if lz is not None])
+            counts.unchecked_edges = 0
+            source.unchecked = 0
+    b.deadline = math.inf  # later checks (next paths, the whole graph) run on the caller's clock
+    counts.nodes = b.G.number_of_nodes()
+    counts.nodes_per_layer = [len(ids) for ids in b.layers]
     if status is OPGStatus.FOUND and b.blocked is not None:
         status, reason = OPGStatus.NO_PATH, _no_path_reason(b)
         blocked = (b.blocked, path[b.blocked], path[b.blocked + 1])
@@ -1908,7 +1921,8 @@ def support_costs(
     cone of contact ``i``. Free-state nodes are not marked (every one of them needs a grasp).
     Each node gets the attributes ``supported`` (``True``, ``False``, or ``None`` in the free
     state) and ``support_cost`` (``cost`` when penalised, else 0; edges checked later add it
-    too); a connection's own ``cost`` is left as it is.
+    too); every edge's weight is set to its connection's cost (an unchecked edge's lower bound)
+    plus the support cost of the node it enters, so a second call changes nothing.
 
     Returns the number of unsupported nodes.
     """
@@ -1928,13 +1942,15 @@ def support_costs(
             rests.add(node.layer)
     unsupported = 0
     for v, node in G.nodes(data="node"):
-        G.nodes[v]["support_cost"] = 0.0
+        extra = 0.0
         if G.nodes[v]["supported"] is False:
             unsupported += 1
-            if cost and node.layer in rests:
-                G.nodes[v]["support_cost"] = cost
-                for _, _, d in G.in_edges(v, data=True):
-                    d["weight"] += cost
+            if node.layer in rests:
+                extra = cost
+        G.nodes[v]["support_cost"] = extra
+        for _, _, d in G.in_edges(v, data=True):
+            base = d["connection"].cost if "connection" in d else d["lazy"][3]
+            d["weight"] = base + extra
     return unsupported
 
 

@@ -1037,8 +1037,10 @@ def plan_robot_contacts(
     for node, label in ((start, "start"), (goal, "goal")):
         if node not in G:
             pd = pds[node[0]]
-            sol = pd.solutions.get(())
-            why = f" ({sol.reason})" if sol is not None and sol.reason else ""
+            sol = pd.solutions.get(())  # None when the answer was shared (force_key)
+            if sol is None:
+                sol = ctx.stabilize(pd, ())
+            why = f" ({sol.reason})" if sol.reason else ""
             return finish(
                 RobotContactStatus.NO_PATH,
                 f"the {label} pose {np.round(pd.X, 4).tolist()} is not statically stable without "

@@ -4,7 +4,8 @@ A finger off the object is a point that must not cross the object's polygon infl
 finger radius plus a clearance. The shortest such path between two points outside a set of
 convex polygons runs through polygon vertices, so it is found on a visibility graph whose nodes
 are the two end points and the vertices of the inflated polygons; an edge joins two nodes when
-the segment between them enters no polygon's interior.
+the segment between them enters no polygon's interior (``networkx`` A* with the straight-line
+distance to the goal as heuristic; an edge's visibility is tested only when the search needs it).
 
 Obstacles are avoided where that is possible: an obstacle whose inflated polygon contains an end
 point is dropped, and when no path avoids the remaining obstacles the route avoids only the object
@@ -13,11 +14,10 @@ point is dropped, and when no path avoids the remaining obstacles the route avoi
 
 from __future__ import annotations
 
-import heapq
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import networkx as nx
 import numpy as np
 
 from hierplan.geometry import ConvexPolygon
@@ -98,36 +98,26 @@ def shortest_path(
             if not any(point_inside(q, other) for other in blockers):
                 nodes.append(np.asarray(q, float))
     k = len(nodes)
+    # the complete graph on the nodes; an edge's weight is its length when the segment is
+    # clear, else None (hidden), decided only when the search relaxes it
+    G = nx.complete_graph(k)
+    seen: dict[tuple[int, int], float | None] = {}
 
-    def visible(i: int, j: int) -> bool:
-        return not any(segment_enters(nodes[i], nodes[j], poly) for poly in blockers)
+    def weight(i: int, j: int, _: dict) -> float | None:
+        key = (min(i, j), max(i, j))
+        if key not in seen:
+            clear = not any(segment_enters(nodes[i], nodes[j], poly) for poly in blockers)
+            seen[key] = float(np.hypot(*(nodes[j] - nodes[i]))) if clear else None
+        return seen[key]
 
-    dist = [math.inf] * k
-    prev = [-1] * k
-    dist[0] = 0.0
-    heap = [(0.0, 0)]
-    done = [False] * k
-    while heap:
-        d, i = heapq.heappop(heap)
-        if done[i]:
-            continue
-        done[i] = True
-        if i == 1:
-            break
-        for j in range(k):
-            if done[j] or j == i:
-                continue
-            w = float(np.hypot(*(nodes[j] - nodes[i])))
-            if d + w < dist[j] and visible(i, j):
-                dist[j] = d + w
-                prev[j] = i
-                heapq.heappush(heap, (dist[j], j))
-    if not math.isfinite(dist[1]):
+    def to_goal(i: int, _: int) -> float:
+        return float(np.hypot(*(nodes[1] - nodes[i])))
+
+    try:
+        path = nx.astar_path(G, 0, 1, heuristic=to_goal, weight=weight)
+    except nx.NetworkXNoPath:
         return None
-    path = [1]
-    while path[-1] != 0:
-        path.append(prev[path[-1]])
-    return np.array([nodes[i] for i in reversed(path)])
+    return np.array([nodes[i] for i in path])
 
 
 def finger_route(

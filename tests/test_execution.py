@@ -15,8 +15,9 @@ from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 from hierplan.collision import CollisionWorld
 from hierplan.execution.controller import (
     ControllerParams,
-    advance_pose,
     motion_progress,
+    pivot_point,
+    point_velocity_at,
     resolve_plan,
 )
 from hierplan.execution.handmade import (
@@ -243,21 +244,33 @@ def test_push_signs_follow_dc_dot_f():
 
 
 @pytest.mark.parametrize("kind", ["translation", "rotation", "prehensile"])
-def test_advance_then_progress_is_consistent(kind):
+def test_progress_and_point_velocities_follow_the_planned_motion(kind):
+    """The progress of the planned pose at s is s; the velocity the controller feeds forward
+    for an object point is the derivative of that point along the motion (central
+    differences); a rotation's pivot, carried with the object, stays where it is."""
     X0 = np.array([0.1, 0.2, 0.3])
     if kind == "rotation":
-        m = Motion("rotation", X0, np.array([0.0, 0.0, 0.0]), np.array([0.15, 0.1]))
         from hierplan.geometry import rotate_pose_about
 
-        m = Motion("rotation", X0, rotate_pose_about(X0, m.pivot_W, -0.4), m.pivot_W)
+        pivot = np.array([0.15, 0.1])
+        m = Motion("rotation", X0, rotate_pose_about(X0, pivot, -0.4), pivot)
     elif kind == "translation":
         m = Motion("translation", X0, X0 + [0.05, -0.02, 0.0])
     else:
         m = Motion("prehensile", X0, X0 + [0.05, 0.1, 0.2])
+    p_O = np.array([0.03, -0.07])
+    h = 1e-6
     for s in (0.0, 0.25, 1.0):
-        X = advance_pose(m, X0, s)
-        np.testing.assert_allclose(X, m.pose_at(s), atol=1e-12)
-        assert motion_progress(m, X, 0.1) == pytest.approx(s)
+        X = m.pose_at(s)
+        assert motion_progress(m, X, 0.1) == pytest.approx(s, abs=1e-12)
+        p = transform_points(X, p_O)
+        ahead = transform_points(m.pose_at(s + h), p_O)
+        behind = transform_points(m.pose_at(s - h), p_O)
+        np.testing.assert_allclose(
+            point_velocity_at(m, X, p, 2.0), 2.0 * (ahead - behind) / (2 * h), atol=1e-6
+        )
+        if kind == "rotation":
+            np.testing.assert_allclose(pivot_point(m, X), pivot, atol=1e-12)
 
 
 def test_finger_routes_go_around_the_object_and_above_the_table():
@@ -446,26 +459,6 @@ def test_plans_written_for_the_validator_execute(name):
     assert r.within_force_limit
 
 
-def test_friction_cone_clip_and_capped_correction():
-    from hierplan.execution.controller import capped_correction, friction_cone_clip
-
-    n = np.array([0.0, 1.0])  # outward normal of a top face: inward is -y
-    # 1 mm in, 2 mm sideways with mu = 0.5: the sideways part is cut to 0.5 mm
-    np.testing.assert_allclose(friction_cone_clip(np.array([2e-3, -1e-3]), n, 0.5), [5e-4, -1e-3])
-    inside = np.array([-4e-4, -1e-3])
-    np.testing.assert_allclose(friction_cone_clip(inside, n, 0.5), inside)
-    away = np.array([3e-3, 1e-3])  # pointing out of the object: no contact force, unchanged
-    np.testing.assert_allclose(friction_cone_clip(away, n, 0.5), away)
-    # a 0.1 rad turn moves a point 0.2 m from the origin by ~2 cm; a 5 mm cap takes a quarter
-    X = np.zeros(3)
-    X_goal = np.array([0.0, 0.0, 0.1])
-    p = [np.array([0.2, 0.0])]
-    Xc = capped_correction(X, X_goal, p, 0.005)
-    moved = np.hypot(*(transform_points(Xc, p[0]) - p[0]))
-    assert moved == pytest.approx(0.005, rel=1e-3) and 0 < Xc[2] < 0.1  # chord vs arc
-    np.testing.assert_allclose(capped_correction(X, X_goal, p, 1.0), X_goal)
-
-
 def test_grasp_squeeze_adds_no_net_force_or_torque():
     from hierplan.execution.controller import ObjectContact, grasp_squeeze
 
@@ -485,15 +478,10 @@ def test_grasp_squeeze_adds_no_net_force_or_torque():
     assert all(np.all(v == 0) for v in grasp_squeeze(X, [cs[0], None], 4.0))
 
 
-def test_a_kept_finger_holds_with_the_transfers_force_until_the_new_finger_arrives():
-    """tumble90: after the tilt (finger 0 pushes 2 N) a transit brings finger 1 onto the top
-    edge and gives finger 0 only 0.3 N. While finger 1 travels (phase 0) finger 0 must keep
-    the tilt's 2 N, not the transit's 0.3 N nor the 0 N it had when it first arrived."""
-    from hierplan.execution.controller import hold_point
+def _run_to_transit_phase0(sc, plan):
+    """A simulation of tumble90 advanced to step 3 (the transit bringing finger 1), phase 0."""
     from hierplan.execution.simulate import build_simulation
 
-    sc = tumble90_scenario()
-    plan = parse_plan(tumble90_plan(sc))
     setup = build_simulation(sc, plan)
     sim, ctrl = setup.simulator, setup.controller
     ctx = sim.get_mutable_context()
@@ -502,19 +490,59 @@ def test_a_kept_finger_holds_with_the_transfers_force_until_the_new_finger_arriv
     while True:
         sim.AdvanceTo(ctx.get_time() + 0.01)
         ex = ctrl.executor_state(cctx)
-        if ex.step == 3 and ex.entered and ctx.get_time() < ex.t_phase_end - 0.1:
-            break
+        if ex.step == 3 and ex.entered:
+            return setup, ex
         assert ctx.get_time() < 10.0, "the transit never started"
+
+
+def test_a_kept_finger_holds_the_tilted_box_alone_while_the_new_finger_travels():
+    """tumble90: after the tilt (finger 0 pushes 2 N) a transit brings finger 1 onto the top
+    edge. While finger 1 travels (phase 0) finger 0 holds with the tilt's force as its
+    reference, not the transit's 0.3 N, and keeps the box on its corner near the pose where
+    the transit began: it arrives turning (it overshoots by 0.03 rad, which only gravity can
+    undo against a finger on the left face) and is back within 0.015 rad when finger 1 lands."""
+    sc = tumble90_scenario()
+    plan = parse_plan(tumble90_plan(sc))
+    setup, ex = _run_to_transit_phase0(sc, plan)
+    sim, ctrl, h = setup.simulator, setup.controller, setup.handles
+    ctx = sim.get_mutable_context()
+    cctx = ctrl.GetMyContextFromRoot(ctx)
+    pctx = h.plant.GetMyContextFromRoot(ctx)
     assert ex.phase == 0 and ex.routes[1] and not ex.routes[0]
-    xd = ctrl.GetOutputPort("finger_desired_state").Eval(cctx)
-    (ix, iz), _ = setup.handles.finger_state_indices()
-    held = ex.contacts[0]
-    np.testing.assert_allclose(held.f_O, ctrl.steps[2].fingers[0].f_O)  # the tilt's force
-    expected = hold_point(ex.X_hold, held, ctrl.rho, ctrl.delta)
-    np.testing.assert_allclose([xd[ix], xd[iz]], expected, atol=1e-9)
-    # the tilt's force was written at the upright pose, [2, 0]; the transit's 0.3 N at the
-    # tilted one (-0.35 rad): in the object frame they differ by |[2, 0] - R(0.35) [0.3, 0]|,
-    # and the two targets by that over kp = 800 N/m (2.15 mm)
-    light = hold_point(ex.X_hold, ctrl.steps[3].fingers[0], ctrl.rho, ctrl.delta)
-    gap = np.hypot(2.0 - 0.3 * math.cos(0.35), 0.3 * math.sin(0.35)) / 800.0
-    assert float(np.hypot(*(expected - light))) == pytest.approx(gap, rel=1e-6)
+    np.testing.assert_allclose(ex.contacts[0].f_O, ctrl.steps[2].fingers[0].f_O)  # the tilt's
+    X_hold = ex.X_hold.copy()
+    arrival = ex.routes[1][-1].t_end
+    worst = 0.0
+    while ctx.get_time() < arrival:
+        sim.AdvanceTo(ctx.get_time() + 0.02)
+        assert ctrl.executor_state(cctx).phase == 0
+        X = h.object_pose(pctx)
+        worst = max(worst, abs(X[2] - X_hold[2]), float(np.hypot(*(X[:2] - X_hold[:2]))))
+    assert worst < 0.04
+    assert abs(h.object_pose(pctx)[2] - X_hold[2]) < 0.015
+
+
+def test_a_box_held_on_its_corner_is_turned_back_after_a_kick():
+    """The same transit: kick the box at 1 rad/s back towards upright about its pivot; the
+    holding finger's tilt feedback stops it within 0.01 rad and has it back within 0.005 rad
+    of the held pose when finger 1 lands, the pivot kept (a finger merely holding its
+    position, as before, leaves it 0.013 rad off)."""
+    sc = tumble90_scenario()
+    plan = parse_plan(tumble90_plan(sc))
+    setup, ex = _run_to_transit_phase0(sc, plan)
+    sim, ctrl, h = setup.simulator, setup.controller, setup.handles
+    ctx = sim.get_mutable_context()
+    pctx = h.plant.GetMyMutableContextFromRoot(ctx)
+    X = h.object_pose(pctx)
+    pivot = transform_points(X, sc.object.polygon.vertices[1])
+    r = X[:2] - pivot
+    h.plant.SetVelocities(pctx, h.object_instance, np.array([-r[1], r[0], 1.0]))
+    arrival = ex.routes[1][-1].t_end
+    worst = 0.0
+    while ctx.get_time() < arrival:
+        sim.AdvanceTo(ctx.get_time() + 0.02)
+        worst = max(worst, abs(h.object_pose(pctx)[2] - ex.X_hold[2]))
+    X = h.object_pose(pctx)
+    assert ctrl.executor_state(ctrl.GetMyContextFromRoot(ctx)).step == 3
+    assert worst < 0.01 and abs(X[2] - ex.X_hold[2]) < 0.005
+    np.testing.assert_allclose(transform_points(X, sc.object.polygon.vertices[1]), pivot, atol=2e-3)

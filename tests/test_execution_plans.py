@@ -29,18 +29,9 @@ PENETRATION = 3e-3
 """Deepest object-obstacle and finger-object overlap accepted (m): the point contacts are
 compliant (2e4 N/m), so a 10-20 N contact sinks about a millimetre."""
 
-TUMBLE_40 = pytest.mark.xfail(
-    strict=True,
-    reason="at surface discretization 40 the tumble plan slides the tilted box on its corner "
-    "for long stretches; in the plant it over-rotates against the block's corner (step 13 ends "
-    "at -2.11 rad for -2.02 planned), the finger whose planned force opposes the motion backs "
-    "off and takes its support with it, and the box tips onto its far side (180 degrees from "
-    "the goal); friction margins and larger k_min in the planner did not change this",
-)
-
 CASES = [
     pytest.param("tumble", None, id="tumble"),
-    pytest.param("tumble", 40, id="tumble-40", marks=TUMBLE_40),
+    pytest.param("tumble", 40, id="tumble-40"),
     pytest.param("shelf", None, id="shelf"),
     pytest.param("shelf", 40, id="shelf-40"),
 ]

@@ -6,35 +6,55 @@ state ``[q_d; v_d]`` of the fingers' PD-controlled joints. It walks through the 
 Transfer (``X_{k-1} -> X_k`` by a translation, a rotation about ``pivot`` or a prehensile move).
     The step's reference progress is ``s_ref(t) = min(1, (t - t_k) / T_k)`` with
     ``T_k = max(|dp| / translation_speed, |dtheta| / rotation_speed)``; the measured progress
-    ``s_meas`` is the measured pose projected on the motion and ``e = s_ref - s_meas`` the lag,
-    ``e_d = clip(e L, -lead, lead)`` in metres of contact travel (``L`` the largest distance a
-    contact travels over the step). For finger ``i`` with object-frame contact ``c_i``, outward
-    normal ``n_i``, planned force ``f_i`` (turned with the object) and planned contact velocity
-    ``dc_i``, the target is the contact of the *measured* pose one finger radius ``rho`` out,
-    ``X_meas * (c_i + rho n_i)``, plus an offset ``o_i = drive_i + correction_i + squeeze_i``:
+    ``s_meas`` is the measured pose projected on the motion. The commanded progress is kept
+    near the measured one, ``s_cmd = clip(clip(s_ref, s_meas - b, s_meas + ds), 0, 1)``, with
+    ``ds`` the progress of ``lead`` metres of contact travel and ``b = ds clip((1 - s_meas) /
+    ds, 0, 1)`` (an object that ran ahead is held back by at most ``ds``, not at all once it
+    is past the end: it fell onto its next support early).
 
-    - ``drive_i`` follows the paper's ``dr = sign(dc . f) delta f``: when ``dc_i . f_i > 0`` the
-      finger pushes along its force, ``(delta |f_i| + max(e_d, 0)) f_i / |f_i|`` (harder when
-      the object lags); as the object runs up to ``lead`` ahead, the part of ``f_i`` along the
-      contact's motion ``w_i`` fades to nothing, ``delta (f_i - (1 - a) (f_i . w_i) w_i)`` with
-      ``a = 1 + e_d / lead``, while the part across it (support, grip) stays; when
-      ``dc_i . f_i < 0`` it is slightly detached, ``-backoff f_i / |f_i|``; otherwise 0.
-    - ``correction_i`` moves the contact towards the planned pose at the measured progress,
-      ``X(s_meas)`` (drift off the path: a turned box during a translation, a slipped pivot),
-      by at most ``correction`` metres at the contacts, and, when the object runs ahead of the
-      schedule, back along the motion by at most ``lead``, fading over the last ``lead`` of the
-      motion (an object that reached the end early is held there): a finger that backed off
-      then catches the object.
-    - ``squeeze_i``: when exactly two fingers touch and the line joining their contacts lies in
-      both friction cones (:func:`antipodal`), ``delta`` times ``squeeze`` newtons towards the
-      other contact (:func:`grasp_squeeze`; no net wrench, more friction margin).
+    A translation or rotation is executed by *wrench feedback* on the object's pose. Its
+    environment contacts ``E`` are detected at the measured pose ``X`` (features within
+    ``contact_detection``, :func:`~hierplan.contacts.environment_contact_points`); each gets a
+    mode from the velocity ``v`` the planned motion gives its point (at ``X``): sticking when
+    ``|v| <= 0.05 L`` (a pivot; ``L`` the contact travel of the step) or ``v . n < -|v| / 2``
+    (the motion pushes into it), dropped when ``v . n > |v| / 2`` (it opens), else sliding
+    against ``v`` (:func:`environment_contacts`). With ``p_E`` the pivot carried with the
+    object (rotations) or the mean of the contact points, the tilt error
+    ``e_theta = wrap(theta(s_cmd) - theta)`` and, for a translation of length ``L_p`` along
+    ``u``, the progress error ``e_s = (s_cmd - s_meas) L_p``, the desired acceleration is the
+    rigid motion about the contact::
 
-    ``o_i`` is clipped into the friction cone (tangential part at most ``mu`` times the inward
-    normal part) so that the PD force does not make the finger slip. A prehensile move tracks
-    the planned pose ``X(s_cmd)``, ``s_cmd = clip(s_ref, s_meas - ds, s_meas + ds)`` with ``ds``
-    the progress of ``lead`` metres of contact travel, every finger squeezing with
-    ``delta f_i``. The step ends when the object is within ``position_tolerance`` and
-    ``angle_tolerance`` of ``X_k`` and ``s_ref = 1`` or ``s_meas >= 1``, or after
+        alpha = k_p e_theta + k_d (omega_ref - omega) + k_i int e_theta dt
+        a     = alpha z x (p_WCm - p_E) + (k_p e_s + k_d (v_ref - v . u)) u   (translations)
+
+    (``omega_ref = dtheta / T``, ``v_ref = L_p / T`` while ``s_ref < 1``, else 0; the integral
+    is clipped to ``tilt_integral_limit``). A free object (no environment contact) gets the
+    full pose feedback ``a = k_p (X(s_cmd) - X) + k_d (V_ref - V) + k_i int (X(s_cmd) - X)``.
+    **Tilt first:** when a translation's ``|e_theta| > tilt_hold`` the progress waits
+    (``s_cmd = s_meas``, ``v_ref = 0``) and every environment contact counts as sticking, so
+    the fingers turn the object back before they push it on. The finger forces are those of
+    the QP of :func:`~hierplan.execution.wrench_control.build_wrench_program`: the wrench
+    ``W_des = diag(m, m, I) [a; alpha]`` from the fingers, the environment contacts (in their
+    cones, held to ``environment_friction_margin`` times their coefficient when sticking) and
+    gravity, each finger in ``finger_friction_margin`` times its friction cone, pressing with
+    at least ``min_normal_force`` and at most ``force_limit_fraction * max_force``, drawn
+    towards its planned force ``f_i`` (turned with the object). So the finger whose planned
+    force opposes the motion (the paper's ``dc . f < 0``) keeps whatever support the wrench
+    needs, a finger that can turn the object about ``p_E`` does, and an object that lags is
+    pushed along the motion against the friction it slides on.
+
+    Each finger ``i`` then *applies* its force ``f_i``: with ``q_i`` its measured position,
+    the target is ``q_i + delta f_i`` with the velocity of the object point it touches, so the
+    PD force is ``f_i`` wherever on the edge the finger has crept (a target fixed to the plan's
+    contact point would add ``kp`` times that creep); the QP takes its contact at
+    ``q_i - rho n_i``. A finger that slid past the end of its edge (its centre projects outside
+    it) or lost touch (its surface is more than ``force_tracking_radius`` off the edge) is sent
+    to ``X (c_i + rho n_i) + delta f_i`` and the QP takes it at its planned contact.
+
+    A prehensile move tracks the planned pose ``X(s_cmd)``, ``s_cmd = clip(s_ref, s_meas - ds,
+    s_meas + ds)``, every finger pressing with ``delta f_i`` plus an internal squeeze
+    (:func:`grasp_squeeze`). The step ends when the object is within ``position_tolerance``
+    and ``angle_tolerance`` of ``X_k`` and ``s_ref = 1`` or ``s_meas >= 1``, or after
     ``timeout_factor * T_k + timeout_margin``.
 
 Transit (the object stays at ``X_k``; fingers are added, removed or moved).
@@ -46,8 +66,13 @@ Transit (the object stays at ``X_k``; fingers are added, removed or moved).
     normal, approaches along the normal and presses with ``delta f``; then every leaving finger
     lifts off along the normal and parks on it, ``park_distance`` out or farther, clear of the
     object's later motion, and a finger that changes contact lifts off, goes around and
-    approaches its new point. Fingers that keep their contact hold it with ``delta f``
-    throughout. Transits are pure position control.
+    approaches its new point. Travelling fingers are position-controlled. The fingers on the
+    object that do not travel, and those that have arrived at their new contact, hold it by
+    the same wrench feedback as a transfer, towards the pose ``X_hold`` measured when the step
+    began (tilt about the mean environment contact with ``omega_ref = 0`` and no progress, or
+    the full pose of a free object; every environment contact sticking), drawn towards their
+    hold forces. When that QP fails a holding finger keeps the position target
+    ``X_hold (c + rho n) + delta f``.
 
 ``delta`` defaults to ``1 / finger_kp`` so that a finger at rest on a rigid object applies its
 planned force.
@@ -61,6 +86,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem, State
 
+from hierplan.contacts import detect_contact_state, environment_contact_points
 from hierplan.execution.plan_reader import FingerContact, Plan, PlanStep
 from hierplan.execution.plant import PlanarPlant
 from hierplan.execution.routes import (
@@ -70,11 +96,13 @@ from hierplan.execution.routes import (
     inflate_convex,
     point_inside,
 )
+from hierplan.execution.wrench_control import WrenchContact, WrenchSolver, WrenchWeights
 from hierplan.geometry import (
     Pose,
     inverse_transform_points,
-    rotate_pose_about,
+    point_segment_distance,
     rotate_vectors,
+    segment_parameter,
     transform_points,
     wrap_angle,
 )
@@ -95,14 +123,32 @@ class ControllerParams:
         rotation_speed: planned angular speed in rotations (rad/s).
         finger_speed: speed of fingers travelling in transits (m/s).
         approach_speed: speed of the last ``clearance`` of an approach or lift-off (m/s).
-        delta: push gain (m/N) of ``dr = sign(dc . f) delta f``; ``None`` means ``1 / finger_kp``.
-        backoff: how far a finger whose force opposes its contact's motion detaches (m).
-        lead: the extra push (m of PD offset along the planned force) of a driving finger when
-            the object lags its schedule, and the largest pull-back when it runs ahead.
-        correction: largest displacement (m) at the contacts of the correction towards the
-            planned path (off-path drift).
+        delta: force-to-offset gain (m/N) of a finger's target, ``q + delta f``; ``None``
+            means ``1 / finger_kp``.
+        lead: how far (m of contact travel) the commanded progress may run ahead of the
+            measured one, and hold an early object back.
         squeeze: internal force (N) added along the line between two grasping fingers in
-            prehensile moves and free-state holds, for friction margin (no net wrench).
+            prehensile moves, for friction margin (no net wrench).
+        pose_kp: stiffness of the pose feedback (1/s^2; times mass or inertia: a wrench).
+        pose_kd: its damping (1/s).
+        pose_ki: its integral gain on the tilt (1/s^3).
+        tilt_integral_limit: bound of the tilt integral (rad s).
+        tilt_hold: a translation waits (no progress, environment sticking) while the object is
+            turned by more than this from the plan (rad).
+        finger_friction_margin: fingers' forces are kept in this fraction of their friction
+            cones.
+        environment_friction_margin: sticking environment contacts are held to this fraction
+            of their friction coefficient.
+        min_normal_force: smallest normal force of a finger on the object (N).
+        force_limit_fraction: finger forces are at most this fraction of ``max_force``.
+        force_reference_weight: weight of the pull of each finger towards its planned force
+            in the wrench QP (per N^2, against squared wrench errors in N).
+        torque_scale: torque errors are weighed against force errors over this fraction of
+            the object's radius.
+        contact_detection: distance (m) within which environment features count as touching.
+        force_tracking_radius: a finger whose surface is farther than this (m) from its
+            contact's edge (it lost touch), or whose centre projects outside the edge (it slid
+            off), is sent back to its contact point instead of applying its force where it is.
         clearance: distance off the object of approach and lift-off points (m).
         park_distance: distance off the object where a released finger waits (m).
         position_tolerance: the object is at a step's pose within this distance (m) ...
@@ -118,10 +164,21 @@ class ControllerParams:
     finger_speed: float = 0.25
     approach_speed: float = 0.03
     delta: float | None = None
-    backoff: float = 0.002
     lead: float = 0.008
-    correction: float = 0.025
     squeeze: float = 4.0
+    pose_kp: float = 450.0
+    pose_kd: float = 37.0
+    pose_ki: float = 1000.0
+    tilt_integral_limit: float = 0.05
+    tilt_hold: float = 0.1
+    finger_friction_margin: float = 0.9
+    environment_friction_margin: float = 0.8
+    min_normal_force: float = 0.2
+    force_limit_fraction: float = 0.95
+    force_reference_weight: float = 0.05
+    torque_scale: float = 0.5
+    contact_detection: float = 0.003
+    force_tracking_radius: float = 0.01
     clearance: float = 0.01
     park_distance: float = 0.04
     position_tolerance: float = 0.005
@@ -138,6 +195,11 @@ class ControllerParams:
             "finger_speed",
             "approach_speed",
             "lead",
+            "pose_kp",
+            "tilt_hold",
+            "torque_scale",
+            "contact_detection",
+            "force_tracking_radius",
             "clearance",
             "park_distance",
             "position_tolerance",
@@ -146,6 +208,16 @@ class ControllerParams:
         ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        for name in ("pose_kd", "pose_ki", "tilt_integral_limit", "min_normal_force"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        for name in (
+            "finger_friction_margin",
+            "environment_friction_margin",
+            "force_limit_fraction",
+        ):
+            if not 0 < getattr(self, name) <= 1:
+                raise ValueError(f"{name} must lie in (0, 1], got {getattr(self, name)!r}")
 
 
 # ------------------------------------------------------------------------ resolving a plan
@@ -367,17 +439,6 @@ def motion_progress(motion: Motion, X: Pose, rho: float) -> float:
     return float(np.sum(w * e * d)) / n2 if n2 > 0 else 1.0
 
 
-def advance_pose(motion: Motion, X: Pose, ds: float) -> Pose:
-    """``X`` moved by ``ds`` of ``motion``: the planned displacement (translation, prehensile) or
-    the planned rotation about the pivot carried with the object from the motion's start pose."""
-    X = np.asarray(X, float)
-    d = np.asarray(motion.X_end) - np.asarray(motion.X_start)
-    if motion.type == "rotation":
-        pivot_O = inverse_transform_points(motion.X_start, motion.pivot_W)
-        return rotate_pose_about(X, transform_points(X, pivot_O), ds * d[2])
-    return X + ds * d
-
-
 def point_velocity_at(motion: Motion, X: Pose, p_W: np.ndarray, rate: float) -> np.ndarray:
     """World velocity of the object point ``p_W`` when ``X`` moves along ``motion`` at ``rate``
     (progress per second)."""
@@ -405,42 +466,6 @@ def finger_point(X: Pose, c: ObjectContact, offset_normal: float) -> np.ndarray:
     return transform_points(X, c.p_O + offset_normal * c.n_O)
 
 
-def capped_correction(X: Pose, X_goal: Pose, points_O: list[np.ndarray], cap: float) -> Pose:
-    """``X`` moved towards ``X_goal``, scaled down so no point of ``points_O`` moves more than
-    ``cap`` metres (``X + a (X_goal - X)``, the angle difference wrapped, ``0 <= a <= 1``)."""
-    X = np.asarray(X, float)
-    d = np.asarray(X_goal, float) - X
-    d[2] = float(wrap_angle(d[2]))
-    if not points_O:
-        return X + d
-    P0 = transform_points(X, np.array(points_O))
-    P1 = transform_points(X + d, np.array(points_O))
-    worst = float(np.max(np.hypot(*(P1 - P0).T)))
-    return X + (min(1.0, cap / worst) if worst > 0 else 1.0) * d
-
-
-def friction_cone_clip(o_W: np.ndarray, n_W: np.ndarray, mu: float) -> np.ndarray:
-    """``o_W`` with its tangential part limited to ``mu`` times its inward normal part.
-
-    ``o_W`` is a finger's commanded offset into the object (``n_W`` the outward normal); the PD
-    force follows the offset, so keeping it inside the friction cone keeps the finger from
-    slipping. An offset pointing out of the object (no contact force) is returned unchanged.
-
-    >>> friction_cone_clip(np.array([2.0, -1.0]), np.array([0.0, 1.0]), 0.5).tolist()
-    [0.5, -1.0]
-    """
-    o_W = np.asarray(o_W, float)
-    inward = -float(o_W @ n_W)
-    if inward <= 0.0:
-        return o_W
-    t_W = np.array([-n_W[1], n_W[0]])
-    along = float(o_W @ t_W)
-    limit = mu * inward
-    if abs(along) <= limit:
-        return o_W
-    return -inward * n_W + np.sign(along) * limit * t_W
-
-
 def grasp_squeeze(X: Pose, contacts: list[ObjectContact | None], force: float) -> list[np.ndarray]:
     """Extra forces (N, world) that squeeze a grasp without changing its net force.
 
@@ -461,30 +486,50 @@ def grasp_squeeze(X: Pose, contacts: list[ObjectContact | None], force: float) -
     return out
 
 
-def antipodal(X: Pose, contacts: list[ObjectContact | None], mu: float) -> bool:
-    """Whether exactly two fingers touch and the line joining their contacts lies inside both
-    friction cones (angle to each inward normal at most ``atan(mu)``), so that squeezing along it
-    cannot make either finger slip.
+def pivot_point(motion: Motion, X: Pose) -> np.ndarray:
+    """A rotation's pivot carried with the object from the motion's start pose to ``X``."""
+    return transform_points(X, inverse_transform_points(motion.X_start, motion.pivot_W))
 
-    >>> n_l, n_r = np.array([-1.0, 0.0]), np.array([1.0, 0.0])
-    >>> a = ObjectContact(3, 0.0, np.array([-0.1, 0.0]), n_l, np.zeros(2))
-    >>> b = ObjectContact(1, 0.0, np.array([0.1, 0.02]), n_r, np.zeros(2))
-    >>> antipodal(np.zeros(3), [a, b], 0.5), antipodal(np.zeros(3), [a, None], 0.5)
-    (True, False)
+
+def environment_contacts(
+    scenario: Scenario,
+    X: Pose,
+    motion: Motion | None,
+    tol: float,
+    travel: float,
+    sticking_margin: float,
+    hold: bool = False,
+) -> list[WrenchContact]:
+    """The environment's point contacts on the object at ``X``, with their modes.
+
+    The features within ``tol`` (:func:`~hierplan.contacts.detect_contact_state`) give the
+    points (:func:`~hierplan.contacts.environment_contact_points`). A point's mode comes from
+    the velocity ``v`` the planned ``motion`` gives it at ``X`` (per unit progress,
+    :func:`point_velocity_at`) against its normal ``n``: sticking when ``|v| <= 0.05 travel``
+    (a pivot) or ``v . n < -|v| / 2`` (the motion pushes into it), dropped when
+    ``v . n > |v| / 2`` (it opens), else sliding against ``v``. Without a motion, or with
+    ``hold``, every point sticks. A sticking point's coefficient is ``sticking_margin`` times
+    the scenario's; a sliding point keeps the scenario's.
     """
-    on = [c for c in contacts if c is not None]
-    if len(on) != 2:
-        return False
-    a, b = on
-    p_a, p_b = transform_points(X, a.p_O), transform_points(X, b.p_O)
-    d = p_b - p_a
-    n = float(np.hypot(*d))
-    if n == 0.0:
-        return False
-    cos_limit = 1.0 / float(np.hypot(1.0, mu))
-    in_a = -rotate_vectors(X[2], a.n_O)
-    in_b = -rotate_vectors(X[2], b.n_O)
-    return float(d @ in_a) / n >= cos_limit and float(-d @ in_b) / n >= cos_limit
+    state = detect_contact_state(scenario, X, tol)
+    out: list[WrenchContact] = []
+    for k, cp in enumerate(environment_contact_points(scenario, X, state)):
+        mu = scenario.friction[cp.obstacle]
+        name = f"{cp.obstacle}:{k}"
+        sticking = WrenchContact(name, cp.p_W, cp.n_W, sticking_margin * mu, "sticking")
+        if motion is None or hold:
+            out.append(sticking)
+            continue
+        v = point_velocity_at(motion, X, cp.p_W, 1.0)
+        speed = float(np.hypot(*v))
+        vn = float(v @ cp.n_W)
+        if speed <= 0.05 * travel or vn < -0.5 * speed:
+            out.append(sticking)
+        elif vn <= 0.5 * speed:
+            t_W = np.array([-cp.n_W[1], cp.n_W[0]])
+            slip = 1.0 if float(v @ t_W) >= 0 else -1.0
+            out.append(WrenchContact(name, cp.p_W, cp.n_W, mu, "sliding", slip))
+    return out
 
 
 def hold_point(X: Pose, c: ObjectContact, rho: float, delta: float) -> np.ndarray:
@@ -624,6 +669,8 @@ class ExecutorState:
         done: the plan has been executed.
         timeouts: indices of transfer steps that ended by timeout.
         step_times: ``(step index, start time, end time)`` of finished steps.
+        integral: the pose feedback's integral ``[x, y, theta]`` over the current step
+            (only ``theta`` for an object on its environment).
     """
 
     step: int
@@ -638,6 +685,7 @@ class ExecutorState:
     done: bool = False
     timeouts: list[int] = field(default_factory=list)
     step_times: list[tuple[int, float, float]] = field(default_factory=list)
+    integral: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def __deepcopy__(self, memo: dict) -> ExecutorState:
         # Every element is immutable (frozen records, arrays that are replaced, never written),
@@ -658,6 +706,7 @@ class ExecutorState:
             self.done,
             list(self.timeouts),
             list(self.step_times),
+            self.integral,
         )
 
 
@@ -697,12 +746,25 @@ class PlanController(LeafSystem):
         self.num_fingers = scenario.robot.fingers
         plant = handles.plant
         self._q_object = handles.object_joint.position_start()
+        self._v_object = plant.num_positions() + handles.object_joint.velocity_start()
         self._q_fingers = [
             (jx.position_start(), jz.position_start()) for jx, jz in handles.finger_joints
         ]
         self._xd_index = handles.finger_state_indices()
         self._nq_act = 2 * self.num_fingers
         self._obstacles = [o.polygon.vertices for o in scenario.obstacles]
+        ob, pr = scenario.object, self.params
+        self._inertia = np.array([ob.mass, ob.mass, ob.inertia])
+        self._wrench = WrenchSolver(
+            ob.mass,
+            scenario.gravity,
+            WrenchWeights(
+                torque_scale=pr.torque_scale * ob.polygon.radius,
+                f_max=pr.force_limit_fraction * scenario.robot.max_force,
+                n_min=min(pr.min_normal_force, pr.force_limit_fraction * scenario.robot.max_force),
+                reference_weight=pr.force_reference_weight,
+            ),
+        )
         self._sweeps = swept_polygons(scenario, self.steps, self.rho + 0.5 * self.params.clearance)
         if initial_fingers is None:
             initial_fingers = default_finger_parks(scenario, self.params, self._sweeps[0])
@@ -742,11 +804,14 @@ class PlanController(LeafSystem):
         """The bookkeeping in this system's ``context``."""
         return context.get_abstract_state(self._exec_index).get_value()
 
-    def measured(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
+    def measured(self, context: Context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The measured object pose ``X``, its velocity ``[v; omega]`` and the finger centres
+        ``(n, 2)``."""
         x = self._state_in.Eval(context)
         X = np.array(x[self._q_object : self._q_object + 3])
+        V = np.array(x[self._v_object : self._v_object + 3])
         P = np.array([[x[a], x[b]] for a, b in self._q_fingers])
-        return X, P
+        return X, V, P
 
     def _hold_point(self, X: Pose, c: ObjectContact) -> np.ndarray:
         return hold_point(X, c, self.rho, self.delta)
@@ -781,93 +846,188 @@ class PlanController(LeafSystem):
         ex.phase = phase
         ex.t_phase_end = t_end + (self.params.settle_time if t_end > t else 0.0)
 
-    def _transit_targets(self, ex: ExecutorState, t: float) -> tuple[np.ndarray, np.ndarray]:
+    def _transit_targets(
+        self, ex: ExecutorState, t: float, X_meas: Pose, V_meas: np.ndarray, P_meas: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         st = self.steps[ex.step]
-        squeeze = grasp_squeeze(ex.X_hold, list(st.fingers), self.params.squeeze)
         P = np.zeros((self.num_fingers, 2))
         V = np.zeros((self.num_fingers, 2))
+        holders: dict[int, ObjectContact] = {}
         for i in range(self.num_fingers):
+            old, new = ex.contacts[i], st.fingers[i]
             if ex.routes[i]:
                 path = next((p for p in ex.routes[i] if t < p.t_end), ex.routes[i][-1])
                 P[i], V[i] = path.at(t)
+                if new is not None and t >= ex.routes[i][-1].t_end:
+                    holders[i] = new  # arrived: it presses on its new contact
                 continue
-            old, new = ex.contacts[i], st.fingers[i]
             # Until the arriving fingers are in place (phase 0) a finger that stays holds with
             # the previous step's force, which balanced the object without them; from phase 1
             # every finger of the step holds with the step's force.
-            c = old if old is not None else None
-            if ex.phase == 1 and new is not None:
-                c = new
+            c = new if ex.phase == 1 and new is not None else old
             if c is None:
                 P[i] = ex.parks[i]
             else:
                 P[i] = self._hold_point(ex.X_hold, c)
-                if st.held and ex.phase == 1:
-                    P[i] = P[i] + self.delta * squeeze[i]
+                holders[i] = c
+        if holders:
+            e_th = float(wrap_angle(ex.X_hold[2] - X_meas[2]))
+            env = environment_contacts(
+                self.scenario,
+                X_meas,
+                None,
+                self.params.contact_detection,
+                0.0,
+                self.params.environment_friction_margin,
+            )
+            if env:
+                p_E = np.mean([c.p_W for c in env], axis=0)
+                W_des = self._tilt_wrench(ex, X_meas, V_meas, p_E, e_th, 0.0, None)
+            else:
+                W_des = self._pose_wrench(ex, X_meas, V_meas, ex.X_hold, np.zeros(3))
+            self._apply_forces(X_meas, V_meas, P_meas, holders, env, W_des, P, V)
         return P, V
+
+    # ------------------------------------------------------------- pose feedback
+    def _tilt_wrench(
+        self,
+        ex: ExecutorState,
+        X: Pose,
+        V: np.ndarray,
+        p_E: np.ndarray,
+        e_th: float,
+        omega_ref: float,
+        slide: tuple[np.ndarray, float, float] | None,
+    ) -> np.ndarray:
+        """``W_des`` of an object on its environment: rotation about ``p_E`` by the tilt
+        feedback, plus (``slide = (u, e_s, v_ref)``) a push along ``u`` (module doc)."""
+        pr = self.params
+        lim = pr.tilt_integral_limit
+        ex.integral = np.array(
+            [0.0, 0.0, float(np.clip(ex.integral[2] + pr.control_period * e_th, -lim, lim))]
+        )
+        alpha = pr.pose_kp * e_th + pr.pose_kd * (omega_ref - V[2]) + pr.pose_ki * ex.integral[2]
+        r = np.asarray(X[:2]) - p_E
+        a = alpha * np.array([-r[1], r[0]])
+        if slide is not None:
+            u, e_s, v_ref = slide
+            a = a + (pr.pose_kp * e_s + pr.pose_kd * (v_ref - float(V[:2] @ u))) * u
+        return self._inertia * np.array([a[0], a[1], alpha])
+
+    def _pose_wrench(
+        self, ex: ExecutorState, X: Pose, V: np.ndarray, X_ref: Pose, V_ref: np.ndarray
+    ) -> np.ndarray:
+        """``W_des`` of a free object: pose feedback towards ``X_ref`` (module doc)."""
+        pr = self.params
+        e = np.asarray(X_ref, float) - np.asarray(X, float)
+        e[2] = float(wrap_angle(e[2]))
+        lim = pr.tilt_integral_limit
+        ex.integral = np.clip(ex.integral + pr.control_period * e, -lim, lim)
+        a = pr.pose_kp * e + pr.pose_kd * (V_ref - V) + pr.pose_ki * ex.integral
+        return self._inertia * a
+
+    def _apply_forces(
+        self,
+        X: Pose,
+        V: np.ndarray,
+        P_meas: np.ndarray,
+        fingers: dict[int, ObjectContact],
+        env: list[WrenchContact],
+        W_des: np.ndarray,
+        P: np.ndarray,
+        V_out: np.ndarray,
+    ) -> None:
+        """Solves the wrench QP and writes the targets of ``fingers`` into ``P``, ``V_out``.
+
+        A finger on its edge (its centre projects inside it, its surface within
+        ``force_tracking_radius``) applies its force where it is (``q + delta f``, moving with
+        the object point it touches; the QP takes it at ``q - rho n``); any other is sent to
+        its contact, ``X (c + rho n) + delta f``. When the QP fails the targets already in
+        ``P`` stay.
+        """
+        mu = self.params.finger_friction_margin * self.scenario.robot.friction
+        poly = self.scenario.object.polygon
+        V_W = poly.at(X)
+        tracked: dict[int, bool] = {}
+        contacts: list[WrenchContact] = []
+        for i, c in fingers.items():
+            a, b = poly.edge_endpoints(c.edge)
+            along = segment_parameter(P_meas[i], V_W[a], V_W[b])
+            gap = point_segment_distance(P_meas[i], V_W[a], V_W[b]) - self.rho
+            tracked[i] = 0.0 <= along <= 1.0 and gap <= self.params.force_tracking_radius
+            n_W = rotate_vectors(X[2], c.n_O)
+            p_c = P_meas[i] - self.rho * n_W if tracked[i] else finger_point(X, c, 0.0)
+            f_ref = rotate_vectors(X[2], c.f_O)
+            contacts.append(WrenchContact(f"finger{i}", p_c, -n_W, mu, "finger", 0.0, f_ref))
+        sol = self._wrench.solve(contacts + env, np.asarray(X[:2], float), W_des)
+        if not sol:
+            return
+        for i, c in fingers.items():
+            f = sol.force(f"finger{i}")
+            r = finger_point(X, c, 0.0) - np.asarray(X[:2])
+            V_out[i] = V[:2] + V[2] * np.array([-r[1], r[0]])
+            base = P_meas[i] if tracked[i] else finger_point(X, c, self.rho)
+            P[i] = base + self.delta * f
 
     # --------------------------------------------------------------- transfers
     def _transfer_targets(
-        self, ex: ExecutorState, t: float, X_meas: Pose
+        self, ex: ExecutorState, t: float, X_meas: Pose, V_meas: np.ndarray, P_meas: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, float, float]:
         st = self.steps[ex.step]
         m = st.motion  # a transfer always has one (resolve_plan)
+        pr = self.params
         s_ref = min(1.0, (t - ex.t_step) / st.duration)
         s_meas = motion_progress(m, X_meas, self.scenario.object.polygon.radius)
-        ds = self.params.lead / st.contact_travel if st.contact_travel > 0 else 1.0
+        ds = pr.lead / st.contact_travel if st.contact_travel > 0 else 1.0
         rate = 1.0 / st.duration if s_ref < 1.0 else 0.0
-        if m.type == "prehensile":
-            s_cmd = float(np.clip(s_ref, s_meas - ds, s_meas + ds))
-            X_cmd = m.pose_at(min(max(s_cmd, 0.0), 1.0))
-        else:
-            X_cmd = m.pose_at(min(max(s_meas, 0.0), 1.0))
-        contacts = [c for c in st.fingers if c is not None]
-        mu = self.scenario.robot.friction
-        squeeze = grasp_squeeze(X_cmd, list(st.fingers), self.params.squeeze)
-        if m.type != "prehensile" and not antipodal(X_meas, list(st.fingers), mu):
-            squeeze = [np.zeros(2) for _ in st.fingers]
-        # off the path: back towards the planned pose at the measured progress (capped); ahead
-        # of the schedule: back along the motion by at most ``lead`` at the contacts
-        X_corr = capped_correction(X_meas, X_cmd, [c.p_O for c in contacts], self.params.correction)
-        if s_ref < s_meas and m.type != "prehensile":
-            # the pull-back fades over the last ``lead`` of the motion: an object that reached
-            # the end early is held there, not moved back to the schedule
-            fade_end = float(np.clip((1.0 - s_meas) / ds, 0.0, 1.0))
-            X_corr = advance_pose(m, X_corr, fade_end * max(s_ref - s_meas, -ds))
-        e = s_ref - s_meas
-        e_d = float(np.clip(e * st.contact_travel, -self.params.lead, self.params.lead))
         P = np.zeros((self.num_fingers, 2))
         V = np.zeros((self.num_fingers, 2))
+        on = {i: c for i, c in enumerate(st.fingers) if c is not None}
         for i, c in enumerate(st.fingers):
             if c is None:
                 P[i] = ex.parks[i]
-                continue
-            V[i] = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), rate)
-            if m.type == "prehensile":
-                P[i] = self._hold_point(X_cmd, c) + self.delta * squeeze[i]
-                continue
-            base = finger_point(X_meas, c, self.rho)
-            correction = finger_point(X_corr, c, 0.0) - finger_point(X_meas, c, 0.0)
-            f_W = rotate_vectors(X_meas[2], c.f_O)
-            mag = float(np.hypot(*f_W))
-            u = f_W / mag if mag > 0 else rotate_vectors(X_meas[2], -c.n_O)
-            n_W = rotate_vectors(X_meas[2], c.n_O)
-            dc = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), 1.0)
-            dc_n = float(np.hypot(*dc))
-            w = dc / dc_n if dc_n > 0 else np.zeros(2)
-            f_along = float(f_W @ w) * w  # the part that does work on the motion
-            f_across = f_W - f_along  # support against gravity, grip: always applied
-            sign = st.push_sign[i]
-            if sign > 0:
-                drive = self.delta * f_W + max(e_d, 0.0) * u
-                if e_d < 0:  # ahead of the schedule: the push along the motion fades
-                    fade = max(0.0, 1.0 + e_d / self.params.lead)
-                    drive = self.delta * (f_across + fade * f_along)
-            elif sign < 0:  # the force opposes the motion: the finger detaches slightly
-                drive = -self.params.backoff * u
             else:
-                drive = np.zeros(2)
-            P[i] = base + friction_cone_clip(drive + correction + self.delta * squeeze[i], n_W, mu)
+                P[i] = self._hold_point(X_meas, c)
+        if m.type == "prehensile":
+            s_cmd = float(np.clip(s_ref, s_meas - ds, s_meas + ds))
+            X_cmd = m.pose_at(min(max(s_cmd, 0.0), 1.0))
+            squeeze = grasp_squeeze(X_cmd, list(st.fingers), pr.squeeze)
+            for i, c in on.items():
+                V[i] = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), rate)
+                P[i] = self._hold_point(X_cmd, c) + self.delta * squeeze[i]
+            return P, V, s_ref, s_meas
+        back = ds * float(np.clip((1.0 - s_meas) / ds, 0.0, 1.0))
+        s_now = min(max(s_meas, 0.0), 1.0)
+        s_cmd = min(max(float(np.clip(s_ref, s_meas - back, s_meas + ds)), 0.0), 1.0)
+        d = np.asarray(m.X_end, float) - np.asarray(m.X_start, float)
+        e_th = float(wrap_angle(m.pose_at(s_cmd)[2] - X_meas[2]))
+        hold = m.type == "translation" and abs(e_th) > pr.tilt_hold
+        if hold:  # tilt first: no progress until the object is turned back
+            s_cmd, rate = s_now, 0.0
+            e_th = float(wrap_angle(m.pose_at(s_cmd)[2] - X_meas[2]))
+        env = environment_contacts(
+            self.scenario,
+            X_meas,
+            m,
+            pr.contact_detection,
+            max(st.contact_travel, 1e-3),
+            pr.environment_friction_margin,
+            hold,
+        )
+        if env or m.type == "rotation":
+            if m.type == "rotation":
+                p_E, slide = pivot_point(m, X_meas), None
+            else:
+                p_E = np.mean([c.p_W for c in env], axis=0)
+                L = float(np.hypot(d[0], d[1]))
+                slide = (d[:2] / L, (s_cmd - s_now) * L, rate * L) if L > 0 else None
+            W_des = self._tilt_wrench(ex, X_meas, V_meas, p_E, e_th, rate * d[2], slide)
+        else:
+            X_ref = m.pose_at(s_cmd)
+            v_ref = point_velocity_at(m, X_ref, np.asarray(X_ref[:2], float), rate)
+            V_ref = np.array([v_ref[0], v_ref[1], rate * d[2]])
+            W_des = self._pose_wrench(ex, X_meas, V_meas, X_ref, V_ref)
+        self._apply_forces(X_meas, V_meas, P_meas, on, env, W_des, P, V)
         return P, V, s_ref, s_meas
 
     def _transfer_done(
@@ -890,7 +1050,7 @@ class PlanController(LeafSystem):
     def _update(self, context: Context, state: State) -> EventStatus:
         t = context.get_time()
         ex = self.executor_state(context).copy()
-        X_meas, _ = self.measured(context)
+        X_meas, V_meas, P_meas = self.measured(context)
         s_ref = s_meas = 0.0
         P = np.array(ex.parks)
         V = np.zeros_like(P)
@@ -909,22 +1069,23 @@ class PlanController(LeafSystem):
                 ex.entered = True
                 ex.t_step = t
                 ex.phase = 0
+                ex.integral = np.zeros(3)
                 if st.kind == "transit":
                     self._enter_transit(ex, t, X_meas, 0)
             if st.kind == "transfer":
-                P, V, s_ref, s_meas = self._transfer_targets(ex, t, X_meas)
+                P, V, s_ref, s_meas = self._transfer_targets(ex, t, X_meas, V_meas, P_meas)
                 if not self._transfer_done(ex, t, X_meas, s_ref, s_meas):
                     break
                 ex.X_hold = X_meas.copy()
                 ex.contacts = list(st.fingers)  # same points, the transfer's forces
             else:
                 if t < ex.t_phase_end:
-                    P, V = self._transit_targets(ex, t)
+                    P, V = self._transit_targets(ex, t, X_meas, V_meas, P_meas)
                     break
                 if ex.phase == 0:
                     self._enter_transit(ex, t, X_meas, 1)
                     if t < ex.t_phase_end:
-                        P, V = self._transit_targets(ex, t)
+                        P, V = self._transit_targets(ex, t, X_meas, V_meas, P_meas)
                         break
                 ex.contacts = list(st.fingers)
             ex.step_times.append((st.index, ex.t_step, t))
@@ -966,9 +1127,9 @@ __all__ = [
     "ExecutorState",
     "ObjectContact",
     "PlanController",
-    "antipodal",
     "ResolvedStep",
-    "advance_pose",
+    "environment_contacts",
+    "pivot_point",
     "arrive_route",
     "hold_point",
     "clear_point",

@@ -41,7 +41,7 @@ from hierplan.execution.plant import (
 )
 from hierplan.execution.routes import finger_route, inflate_convex, segment_enters
 from hierplan.execution.simulate import follows_sequence, simulate
-from hierplan.geometry import cross2, transform_points
+from hierplan.geometry import cross2, rotate_pose_about, rotate_vectors, transform_points
 from hierplan.motion import Motion
 from hierplan.plan import PlanFileError
 
@@ -445,6 +445,56 @@ def test_parked_fingers_wait_clear_of_the_objects_later_motion():
     assert not any(point_inside(p, q, 0.0) for p in parks for q in sweeps[0])
     unswept = default_finger_parks(sc, params)
     assert unswept[:, 1] == pytest.approx(0.16 + params.park_distance)
+
+
+def test_a_finger_whose_whole_normal_is_swept_parks_above_the_object():
+    """A finger leaving the right face low down, where the box will tumble over it: every
+    point out along the normal lies in the later sweep, so it parks above the box, clear of the
+    sweep, and gets there around the box (no segment of its route enters the box)."""
+    from hierplan.execution.controller import ObjectContact, is_clear, leave_route
+    from hierplan.execution.routes import segment_enters
+
+    sc = tumble90_scenario()
+    params = ControllerParams()
+    X = np.array(sc.start)
+    poly = sc.object.polygon
+    c = ObjectContact(1, 0.02, poly.edge_point(1, 0.02), poly.normals[1].copy(), np.zeros(2))
+    # the box lying on its right face after the tumble covers x in [0.04, 0.2], y in [0, 0.08]
+    lying = np.array([[0.03, -0.01], [0.6, -0.01], [0.6, 0.09], [0.03, 0.09]])
+    paths, park = leave_route(params, 0.005, 1 / 800, 0.0, X, c, [lying], sc)
+    assert is_clear(park, [lying]) and park[1] > 0.16 + params.park_distance - 1e-9
+    way = np.vstack([p.waypoints for p in paths])
+    V = poly.at(X)
+    assert not any(segment_enters(a, b, V) for a, b in zip(way[:-1], way[1:], strict=True))
+    # without the scenario (no way to go around) it keeps the old park on the normal
+    _, fallback = leave_route(params, 0.005, 1 / 800, 0.0, X, c, [lying])
+    assert fallback[0] == pytest.approx(0.04 + 0.005 + params.park_distance)
+
+
+def test_an_arriving_finger_first_leaves_the_object_it_waited_too_close_to():
+    """A finger waiting 3 mm under the overhang of a tilted box: its route to its contact
+    starts where it is, steps out of the inflated box along the nearest face's normal and
+    never enters the box."""
+    from hierplan.execution.controller import ObjectContact, arrive_route, escape_point
+    from hierplan.execution.routes import inflate_convex, point_inside, segment_enters
+
+    sc = tilt_scenario()
+    params = ControllerParams()
+    X = rotate_pose_about(np.array(sc.start), np.array([0.04, 0.0]), -0.3)
+    poly = sc.object.polygon
+    V = poly.at(X)
+    # 3 mm plus the finger radius below the middle of the right face (it faces down-right)
+    n1 = rotate_vectors(X[2], poly.normals[1])
+    start = 0.5 * (V[1] + V[2]) + (0.005 + 0.003) * n1
+    c = ObjectContact(3, 0.05, poly.edge_point(3, 0.05), poly.normals[3].copy(), np.zeros(2))
+    way = np.vstack([p.waypoints for p in arrive_route(sc, params, 0.005, 1 / 800, 0.0, start,
+                                                       X, c)])  # fmt: skip
+    np.testing.assert_allclose(way[0], start)
+    out = escape_point(start, V, 0.005 + params.clearance)
+    np.testing.assert_allclose(way[1], out)
+    assert not point_inside(out, inflate_convex(V, 0.005 + params.clearance), 0.0)
+    assert float((out - start) @ n1) > 0 and abs(float(cross2(n1, out - start))) < 1e-9
+    assert not any(segment_enters(a, b, V) for a, b in zip(way[:-1], way[1:], strict=True))
 
 
 @pytest.mark.parametrize("name", ["push_plan", "tumble_plan", "grasp_plan"])

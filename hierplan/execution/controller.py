@@ -538,6 +538,26 @@ def hold_point(X: Pose, c: ObjectContact, rho: float, delta: float) -> np.ndarra
     return finger_point(X, c, rho) + delta * rotate_vectors(X[2], c.f_O)
 
 
+def escape_point(p: np.ndarray, object_W: np.ndarray, margin: float) -> np.ndarray:
+    """``p`` itself when it lies outside the object inflated by ``margin``, else the nearest
+    point just outside across the inflated edge it is closest to (a finger that waited too
+    close to the object leaves it along that edge's normal before it goes around).
+
+    >>> sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> escape_point(np.array([1.05, 0.5]), sq, 0.1).round(4).tolist()
+    [1.101, 0.5]
+    """
+    p = np.asarray(p, float)
+    Q = inflate_convex(object_W, margin)
+    if not point_inside(p, Q, 0.0):
+        return p
+    e = np.roll(Q, -1, axis=0) - Q
+    n = np.column_stack([e[:, 1], -e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]
+    d = np.sum((p - Q) * n, axis=1)  # signed distances, all negative inside
+    k = int(np.argmax(d))
+    return p + (1e-3 - d[k]) * n[k]
+
+
 def arrive_route(
     scenario: Scenario,
     params: ControllerParams,
@@ -555,14 +575,18 @@ def arrive_route(
     ``approach_speed``.
     """
     pre = finger_point(X, c, rho + params.clearance)
+    V = scenario.object.polygon.at(X)
+    out = escape_point(start, V, rho + params.clearance)
     around = finger_route(
-        start,
+        out,
         pre,
-        scenario.object.polygon.at(X),
+        V,
         [o.polygon.vertices for o in scenario.obstacles],
         rho + 0.999 * params.clearance,
         rho + 0.5 * params.clearance,
     )
+    if out is not start:
+        around = np.vstack([start, around])
     press = hold_point(X, c, rho, delta)
     return concatenate(
         [
@@ -605,6 +629,11 @@ def swept_polygons(
     return out[::-1]
 
 
+def is_clear(p: np.ndarray, keep_clear: list[np.ndarray]) -> bool:
+    """Whether ``p`` lies outside every polygon of ``keep_clear``."""
+    return not any(point_inside(p, q, 0.0) for q in keep_clear)
+
+
 def clear_point(
     base: np.ndarray, direction: np.ndarray, d0: float, keep_clear: list[np.ndarray]
 ) -> np.ndarray:
@@ -614,7 +643,7 @@ def clear_point(
     d = d0
     while d <= PARK_MAX + 1e-12:
         p = base + d * u
-        if not any(point_inside(p, q, 0.0) for q in keep_clear):
+        if is_clear(p, keep_clear):
             return p
         d += PARK_STEP
     return base + d0 * u
@@ -628,22 +657,41 @@ def leave_route(
     X: Pose,
     c: ObjectContact,
     keep_clear: list[np.ndarray] = (),
+    scenario: Scenario | None = None,
 ) -> tuple[list[TimedPath], np.ndarray]:
     """Timed paths lifting a finger off contact ``c`` along the normal, and its park point.
 
     To ``clearance`` at ``approach_speed``, then at ``finger_speed`` to the park point: the first
     point along the normal, from ``park_distance`` out, that lies outside ``keep_clear`` (see
-    :func:`swept_polygons`).
+    :func:`swept_polygons`). When the whole normal is swept by the object's later motion (a
+    finger under a box that will be tumbled over it) and ``scenario`` is given, the finger parks
+    above the object instead, at the first clear point straight up from ``park_distance`` over
+    its top, and goes there around the object (:func:`~hierplan.execution.routes.finger_route`).
     """
     here = hold_point(X, c, rho, delta)
     lift = finger_point(X, c, rho + params.clearance)
     park = clear_point(
         finger_point(X, c, rho), rotate_vectors(X[2], c.n_O), params.park_distance, keep_clear
     )
+    way = np.array([lift, park])
+    if scenario is not None and not is_clear(park, keep_clear):
+        V = scenario.object.polygon.at(X)
+        over = np.array([float(lift[0]), float(V[:, 1].max())])
+        high = clear_point(over, [0.0, 1.0], params.park_distance, keep_clear)
+        if is_clear(high, keep_clear):
+            park = high
+            way = finger_route(
+                lift,
+                park,
+                V,
+                [o.polygon.vertices for o in scenario.obstacles],
+                rho + 0.999 * params.clearance,
+                rho + 0.5 * params.clearance,
+            )
     paths = concatenate(
         [
             TimedPath(np.array([here, lift]), t, params.approach_speed),
-            TimedPath(np.array([lift, park]), 0.0, params.finger_speed),
+            TimedPath(way, 0.0, params.finger_speed),
         ]
     )
     return paths, park
@@ -825,7 +873,7 @@ class PlanController(LeafSystem):
     def _leave_route(
         self, t: float, X: Pose, c: ObjectContact, keep_clear: list[np.ndarray] = ()
     ) -> tuple[list[TimedPath], np.ndarray]:
-        return leave_route(self.params, self.rho, self.delta, t, X, c, keep_clear)
+        return leave_route(self.params, self.rho, self.delta, t, X, c, keep_clear, self.scenario)
 
     def _enter_transit(self, ex: ExecutorState, t: float, X_meas: Pose, phase: int) -> None:
         st = self.steps[ex.step]

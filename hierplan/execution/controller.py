@@ -86,7 +86,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem, State
 
-from hierplan.contacts import detect_contact_state, environment_contact_points
+from hierplan.contacts import ContactState, detect_contact_state, environment_contact_points
 from hierplan.execution.plan_reader import FingerContact, Plan, PlanStep
 from hierplan.execution.plant import PlanarPlant
 from hierplan.execution.routes import (
@@ -499,6 +499,7 @@ def environment_contacts(
     travel: float,
     sticking_margin: float,
     hold: bool = False,
+    state: ContactState | None = None,
 ) -> list[WrenchContact]:
     """The environment's point contacts on the object at ``X``, with their modes.
 
@@ -509,9 +510,11 @@ def environment_contacts(
     (a pivot) or ``v . n < -|v| / 2`` (the motion pushes into it), dropped when
     ``v . n > |v| / 2`` (it opens), else sliding against ``v``. Without a motion, or with
     ``hold``, every point sticks. A sticking point's coefficient is ``sticking_margin`` times
-    the scenario's; a sliding point keeps the scenario's.
+    the scenario's; a sliding point keeps the scenario's. ``state``, when given, is the contact
+    state to use instead of detecting it.
     """
-    state = detect_contact_state(scenario, X, tol)
+    if state is None:
+        state = detect_contact_state(scenario, X, tol)
     out: list[WrenchContact] = []
     for k, cp in enumerate(environment_contact_points(scenario, X, state)):
         mu = scenario.friction[cp.obstacle]
@@ -803,6 +806,7 @@ class PlanController(LeafSystem):
         self._obstacles = [o.polygon.vertices for o in scenario.obstacles]
         ob, pr = scenario.object, self.params
         self._inertia = np.array([ob.mass, ob.mass, ob.inertia])
+        self._radius = float(np.max(np.hypot(*ob.polygon.vertices.T)))
         self._wrench = WrenchSolver(
             ob.mass,
             scenario.gravity,
@@ -814,6 +818,7 @@ class PlanController(LeafSystem):
             ),
         )
         self._sweeps = swept_polygons(scenario, self.steps, self.rho + 0.5 * self.params.clearance)
+        self._detected: tuple[np.ndarray, ContactState] | None = None
         if initial_fingers is None:
             initial_fingers = default_finger_parks(scenario, self.params, self._sweeps[0])
         self.initial_fingers = np.asarray(initial_fingers, float).reshape(self.num_fingers, 2)
@@ -860,6 +865,24 @@ class PlanController(LeafSystem):
         V = np.array(x[self._v_object : self._v_object + 3])
         P = np.array([[x[a], x[b]] for a, b in self._q_fingers])
         return X, V, P
+
+    def _contact_state(self, X: Pose) -> ContactState:
+        """The environment contact state at ``X`` (features within ``contact_detection``).
+
+        Detection is the controller's costliest step, and the state changes only when a
+        feature comes within or leaves the distance: it is reused while the object's vertices
+        have moved less than a quarter of that distance since it was detected.
+        """
+        tol = self.params.contact_detection
+        if self._detected is not None:
+            X0, state = self._detected
+            d = np.asarray(X, float) - X0
+            moved = float(np.hypot(d[0], d[1])) + abs(float(wrap_angle(d[2]))) * self._radius
+            if moved <= 0.25 * tol:
+                return state
+        state = detect_contact_state(self.scenario, X, tol)
+        self._detected = (np.asarray(X, float).copy(), state)
+        return state
 
     def _hold_point(self, X: Pose, c: ObjectContact) -> np.ndarray:
         return hold_point(X, c, self.rho, self.delta)
@@ -927,6 +950,7 @@ class PlanController(LeafSystem):
                 self.params.contact_detection,
                 0.0,
                 self.params.environment_friction_margin,
+                state=self._contact_state(X_meas),
             )
             if env:
                 p_E = np.mean([c.p_W for c in env], axis=0)
@@ -1061,6 +1085,7 @@ class PlanController(LeafSystem):
             max(st.contact_travel, 1e-3),
             pr.environment_friction_margin,
             hold,
+            self._contact_state(X_meas),
         )
         if env or m.type == "rotation":
             if m.type == "rotation":

@@ -13,6 +13,14 @@ and wall-clock time and their ratio.
     python benchmarks/bench_simulation.py --no-handmade --contact-models point \
         --plan-scenario models/tumble.yaml --plan-scenario models/shelf.yaml \
         --discretizations 12 40 --time-steps 0.002 0.005
+
+With ``--poses-per-state`` and ``--seeds`` every discretization is planned with each number of
+poses per state and each seed (a robustness grid: different plans of the same scenario), and a
+summary per scenario closes the table (runs that reached the goal, largest final errors):
+
+    python benchmarks/bench_simulation.py --no-handmade --contact-models point \
+        --time-steps 0.005 --plan-scenario models/tumble.yaml --plan-scenario models/shelf.yaml \
+        --discretizations 12 20 40 --poses-per-state 5 10 --seeds 0 1
 """
 
 from __future__ import annotations
@@ -29,6 +37,8 @@ def _cases(
     scenarios: list[str],
     discretizations: list[int],
     handmade_plans: bool,
+    poses_per_state: list[int] | None = None,
+    seeds: list[int] | None = None,
 ) -> list[tuple[str, object, object]]:
     from hierplan.execution import handmade
     from hierplan.execution.plan_reader import parse_plan, plan_from_file, read_plan
@@ -47,16 +57,22 @@ def _cases(
     for sc_path, plan_path in extra:
         sc = load_scenario(sc_path)
         out.append((Path(plan_path).parent.name or sc.name, sc, read_plan(plan_path)))
+    grid = poses_per_state is not None or seeds is not None
     for sc_path in scenarios:
         sc = load_scenario(sc_path)
         for sd in discretizations or [None]:
-            res = plan(sc, surface_discretization=sd)
-            label = f"{sc.name}-{res.params.surface_discretization}"
-            if not res:
-                print(f"# {label}: no plan ({res.stage}: {res.reason})")
-                continue
-            print(f"# {label}: {len(res.robot_contact.steps)} steps planned in {res.time_s:.1f} s")
-            out.append((label, sc, plan_from_file(res.to_plan_file(), label)))
+            for k in poses_per_state or [None]:
+                for seed in seeds or [None]:
+                    res = plan(sc, surface_discretization=sd, poses_per_state=k, seed=seed)
+                    label = f"{sc.name}-{res.params.surface_discretization}"
+                    if grid:
+                        label += f"-k{res.params.poses_per_state}-s{res.params.random_seed}"
+                    if not res:
+                        print(f"# {label}: no plan ({res.stage}: {res.reason})")
+                        continue
+                    n = len(res.robot_contact.steps)
+                    print(f"# {label}: {n} steps planned in {res.time_s:.1f} s")
+                    out.append((label, sc, plan_from_file(res.to_plan_file(), label)))
     return out
 
 
@@ -100,6 +116,22 @@ def main(argv: list[str] | None = None) -> int:
         metavar="N",
         help="surface discretizations for --plan-scenario (default: the scenario's)",
     )
+    parser.add_argument(
+        "--poses-per-state",
+        type=int,
+        nargs="+",
+        default=None,
+        metavar="K",
+        help="also vary the planner's poses per state for --plan-scenario",
+    )
+    parser.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        default=None,
+        metavar="S",
+        help="also vary the planner's seed for --plan-scenario",
+    )
     parser.add_argument("--no-handmade", action="store_true", help="leave out the hand-made plans")
     parser.add_argument("--repeat", type=int, default=1, help="runs per row; the best is shown")
     args = parser.parse_args(argv)
@@ -114,7 +146,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(header)
     print("-" * len(header))
-    cases = _cases(args.plan, args.plan_scenario, args.discretizations, not args.no_handmade)
+    cases = _cases(
+        args.plan,
+        args.plan_scenario,
+        args.discretizations,
+        not args.no_handmade,
+        args.poses_per_state,
+        args.seeds,
+    )
+    results: dict[str, list] = {}
     for name, sc, plan in cases:
         for model in args.contact_models:
             for dt in args.time_steps:
@@ -133,6 +173,22 @@ def main(argv: list[str] | None = None) -> int:
                     f"{best.realtime_factor:>8.1f}",
                     flush=True,
                 )
+                results.setdefault(f"{sc.name} {1000 * dt:g} ms {model}", []).append(best)
+    if args.poses_per_state is not None or args.seeds is not None:
+        print()
+        for key, rs in results.items():
+            good = [r for r in rs if r.success]
+            worst = (
+                f"; largest final error {1000 * max(r.position_error for r in good):.1f} mm, "
+                f"{max(math.degrees(r.angle_error) for r in good):.2f} deg"
+                if good
+                else ""
+            )
+            slowest = min(r.realtime_factor for r in rs)
+            print(
+                f"# {key}: {len(good)}/{len(rs)} reached the goal{worst}; "
+                f"slowest {slowest:.1f}x real time"
+            )
     return 0
 
 

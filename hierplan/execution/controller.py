@@ -101,6 +101,7 @@ from hierplan.geometry import (
     Pose,
     inverse_transform_points,
     point_segment_distance,
+    rotate_pose_about,
     rotate_vectors,
     segment_parameter,
     transform_points,
@@ -157,6 +158,13 @@ class ControllerParams:
         timeout_margin: see ``timeout_factor`` (s).
         settle_time: pause after each transit phase (s).
         control_period: period of the controller's update (s).
+        transfer_control: ``wrench`` (the pose feedback above) or ``paper``: translations and
+            rotations by the paper's IV-D rule alone, position control along the planned
+            contacts, a finger with ``dc . f > 0`` driven along its force (``dr = delta f``),
+            one with ``dc . f < 0`` backed off by ``backoff``, drift corrected by at most
+            ``correction`` (:meth:`PlanController._paper_transfer_targets`).
+        backoff: ``paper``: how far (m) a finger whose force opposes the motion detaches.
+        correction: ``paper``: largest correction (m) at the contacts towards the planned pose.
     """
 
     translation_speed: float = 0.05
@@ -187,8 +195,15 @@ class ControllerParams:
     timeout_margin: float = 1.0
     settle_time: float = 0.2
     control_period: float = 0.005
+    transfer_control: str = "wrench"
+    backoff: float = 0.002
+    correction: float = 0.025
 
     def __post_init__(self) -> None:
+        if self.transfer_control not in ("wrench", "paper"):
+            raise ValueError(
+                f"transfer_control must be 'wrench' or 'paper', got {self.transfer_control!r}"
+            )
         for name in (
             "translation_speed",
             "rotation_speed",
@@ -533,6 +548,79 @@ def environment_contacts(
             slip = 1.0 if float(v @ t_W) >= 0 else -1.0
             out.append(WrenchContact(name, cp.p_W, cp.n_W, mu, "sliding", slip))
     return out
+
+
+def advance_pose(motion: Motion, X: Pose, ds: float) -> Pose:
+    """``X`` moved by ``ds`` of ``motion``: the planned displacement (translation, prehensile) or
+    the planned rotation about the pivot carried with the object from the motion's start pose."""
+    X = np.asarray(X, float)
+    d = np.asarray(motion.X_end) - np.asarray(motion.X_start)
+    if motion.type == "rotation":
+        pivot_O = inverse_transform_points(motion.X_start, motion.pivot_W)
+        return rotate_pose_about(X, transform_points(X, pivot_O), ds * d[2])
+    return X + ds * d
+
+
+def capped_correction(X: Pose, X_goal: Pose, points_O: list[np.ndarray], cap: float) -> Pose:
+    """``X`` moved towards ``X_goal``, scaled down so no point of ``points_O`` moves more than
+    ``cap`` metres (``X + a (X_goal - X)``, the angle difference wrapped, ``0 <= a <= 1``)."""
+    X = np.asarray(X, float)
+    d = np.asarray(X_goal, float) - X
+    d[2] = float(wrap_angle(d[2]))
+    if not points_O:
+        return X + d
+    P0 = transform_points(X, np.array(points_O))
+    P1 = transform_points(X + d, np.array(points_O))
+    worst = float(np.max(np.hypot(*(P1 - P0).T)))
+    return X + (min(1.0, cap / worst) if worst > 0 else 1.0) * d
+
+
+def friction_cone_clip(o_W: np.ndarray, n_W: np.ndarray, mu: float) -> np.ndarray:
+    """``o_W`` with its tangential part limited to ``mu`` times its inward normal part.
+
+    ``o_W`` is a finger's commanded offset into the object (``n_W`` the outward normal); the PD
+    force follows the offset, so keeping it inside the friction cone keeps the finger from
+    slipping. An offset pointing out of the object (no contact force) is returned unchanged.
+
+    >>> friction_cone_clip(np.array([2.0, -1.0]), np.array([0.0, 1.0]), 0.5).tolist()
+    [0.5, -1.0]
+    """
+    o_W = np.asarray(o_W, float)
+    inward = -float(o_W @ n_W)
+    if inward <= 0.0:
+        return o_W
+    t_W = np.array([-n_W[1], n_W[0]])
+    along = float(o_W @ t_W)
+    limit = mu * inward
+    if abs(along) <= limit:
+        return o_W
+    return -inward * n_W + np.sign(along) * limit * t_W
+
+
+def antipodal(X: Pose, contacts: list[ObjectContact | None], mu: float) -> bool:
+    """Whether exactly two fingers touch and the line joining their contacts lies inside both
+    friction cones (angle to each inward normal at most ``atan(mu)``), so that squeezing along it
+    cannot make either finger slip.
+
+    >>> n_l, n_r = np.array([-1.0, 0.0]), np.array([1.0, 0.0])
+    >>> a = ObjectContact(3, 0.0, np.array([-0.1, 0.0]), n_l, np.zeros(2))
+    >>> b = ObjectContact(1, 0.0, np.array([0.1, 0.02]), n_r, np.zeros(2))
+    >>> antipodal(np.zeros(3), [a, b], 0.5), antipodal(np.zeros(3), [a, None], 0.5)
+    (True, False)
+    """
+    on = [c for c in contacts if c is not None]
+    if len(on) != 2:
+        return False
+    a, b = on
+    p_a, p_b = transform_points(X, a.p_O), transform_points(X, b.p_O)
+    d = p_b - p_a
+    n = float(np.hypot(*d))
+    if n == 0.0:
+        return False
+    cos_limit = 1.0 / float(np.hypot(1.0, mu))
+    in_a = -rotate_vectors(X[2], a.n_O)
+    in_b = -rotate_vectors(X[2], b.n_O)
+    return float(d @ in_a) / n >= cos_limit and float(-d @ in_b) / n >= cos_limit
 
 
 def hold_point(X: Pose, c: ObjectContact, rho: float, delta: float) -> np.ndarray:
@@ -1068,6 +1156,8 @@ class PlanController(LeafSystem):
                 V[i] = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), rate)
                 P[i] = self._hold_point(X_cmd, c) + self.delta * squeeze[i]
             return P, V, s_ref, s_meas
+        if pr.transfer_control == "paper":
+            return self._paper_transfer_targets(ex, X_meas, s_ref, s_meas, ds, rate, P, V)
         back = ds * float(np.clip((1.0 - s_meas) / ds, 0.0, 1.0))
         s_now = min(max(s_meas, 0.0), 1.0)
         s_cmd = min(max(float(np.clip(s_ref, s_meas - back, s_meas + ds)), 0.0), 1.0)
@@ -1101,6 +1191,69 @@ class PlanController(LeafSystem):
             V_ref = np.array([v_ref[0], v_ref[1], rate * d[2]])
             W_des = self._pose_wrench(ex, X_meas, V_meas, X_ref, V_ref)
         self._apply_forces(X_meas, V_meas, P_meas, on, env, W_des, P, V)
+        return P, V, s_ref, s_meas
+
+    def _paper_transfer_targets(
+        self,
+        ex: ExecutorState,
+        X_meas: Pose,
+        s_ref: float,
+        s_meas: float,
+        ds: float,
+        rate: float,
+        P: np.ndarray,
+        V: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """The paper's IV-D rule for a translation or rotation (``transfer_control="paper"``).
+
+        Finger ``i`` (object-frame contact ``c_i``, outward normal ``n_i``, planned force ``f_i``
+        turned with the object, planned contact velocity ``dc_i``) is position-controlled at
+        ``X_meas (c_i + rho n_i) + clip_cone(o_i)``: ``o_i = delta f_i`` (plus the lag
+        ``max(e_d, 0)`` along ``f_i``; the part along the motion fading as the object runs
+        ahead) when ``dc_i . f_i > 0``, ``-backoff f_i / |f_i|`` when ``dc_i . f_i < 0``; plus
+        the correction towards the planned pose at the measured progress (at most
+        ``correction`` at the contacts) and, for an antipodal pair, the squeeze.
+        """
+        st = self.steps[ex.step]
+        m = st.motion
+        pr = self.params
+        X_cmd = m.pose_at(min(max(s_meas, 0.0), 1.0))
+        contacts = [c for c in st.fingers if c is not None]
+        mu = self.scenario.robot.friction
+        squeeze = grasp_squeeze(X_cmd, list(st.fingers), pr.squeeze)
+        if not antipodal(X_meas, list(st.fingers), mu):
+            squeeze = [np.zeros(2) for _ in st.fingers]
+        X_corr = capped_correction(X_meas, X_cmd, [c.p_O for c in contacts], pr.correction)
+        if s_ref < s_meas:
+            fade_end = float(np.clip((1.0 - s_meas) / ds, 0.0, 1.0))
+            X_corr = advance_pose(m, X_corr, fade_end * max(s_ref - s_meas, -ds))
+        e_d = float(np.clip((s_ref - s_meas) * st.contact_travel, -pr.lead, pr.lead))
+        for i, c in enumerate(st.fingers):
+            if c is None:
+                continue
+            V[i] = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), rate)
+            base = finger_point(X_meas, c, self.rho)
+            corr = finger_point(X_corr, c, 0.0) - finger_point(X_meas, c, 0.0)
+            f_W = rotate_vectors(X_meas[2], c.f_O)
+            mag = float(np.hypot(*f_W))
+            u = f_W / mag if mag > 0 else rotate_vectors(X_meas[2], -c.n_O)
+            n_W = rotate_vectors(X_meas[2], c.n_O)
+            dc = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), 1.0)
+            dc_n = float(np.hypot(*dc))
+            w = dc / dc_n if dc_n > 0 else np.zeros(2)
+            f_along = float(f_W @ w) * w
+            f_across = f_W - f_along
+            sign = st.push_sign[i]
+            if sign > 0:
+                drive = self.delta * f_W + max(e_d, 0.0) * u
+                if e_d < 0:
+                    fade = max(0.0, 1.0 + e_d / pr.lead)
+                    drive = self.delta * (f_across + fade * f_along)
+            elif sign < 0:
+                drive = -pr.backoff * u
+            else:
+                drive = np.zeros(2)
+            P[i] = base + friction_cone_clip(drive + corr + self.delta * squeeze[i], n_W, mu)
         return P, V, s_ref, s_meas
 
     def _transfer_done(

@@ -134,8 +134,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--no-handmade", action="store_true", help="leave out the hand-made plans")
     parser.add_argument("--repeat", type=int, default=1, help="runs per row; the best is shown")
+    parser.add_argument(
+        "--transfer-control",
+        choices=("wrench", "paper"),
+        default="wrench",
+        help="transfer controller: the wrench feedback (default) or the paper's IV-D rule alone",
+    )
     args = parser.parse_args(argv)
 
+    from hierplan.execution.controller import ControllerParams
     from hierplan.execution.plant import PlantParams
     from hierplan.execution.simulate import simulate
 
@@ -161,7 +168,12 @@ def main(argv: list[str] | None = None) -> int:
                 params = replace(PlantParams(), time_step=dt, contact_model=model)
                 best = None
                 for _ in range(max(1, args.repeat)):
-                    r = simulate(sc, plan, plant_params=params)
+                    r = simulate(
+                        sc,
+                        plan,
+                        plant_params=params,
+                        controller_params=ControllerParams(transfer_control=args.transfer_control),
+                    )
                     if best is None or r.wall_time < best.wall_time:
                         best = r
                 ok = "yes" if best.success else "NO"

@@ -649,6 +649,26 @@ def escape_point(p: np.ndarray, object_W: np.ndarray, margin: float) -> np.ndarr
     return p + (1e-3 - d[k]) * n[k]
 
 
+def route_around(
+    scenario: Scenario,
+    params: ControllerParams,
+    rho: float,
+    a: np.ndarray,
+    b: np.ndarray,
+    object_W: np.ndarray,
+) -> np.ndarray:
+    """A finger's :func:`~hierplan.execution.routes.finger_route` from ``a`` to ``b`` around
+    the object at ``object_W`` (and the obstacles where possible), ``clearance`` off it."""
+    return finger_route(
+        a,
+        b,
+        object_W,
+        [o.polygon.vertices for o in scenario.obstacles],
+        rho + 0.999 * params.clearance,
+        rho + 0.5 * params.clearance,
+    )
+
+
 def arrive_route(
     scenario: Scenario,
     params: ControllerParams,
@@ -668,14 +688,7 @@ def arrive_route(
     pre = finger_point(X, c, rho + params.clearance)
     V = scenario.object.polygon.at(X)
     out = escape_point(start, V, rho + params.clearance)
-    around = finger_route(
-        out,
-        pre,
-        V,
-        [o.polygon.vertices for o in scenario.obstacles],
-        rho + 0.999 * params.clearance,
-        rho + 0.5 * params.clearance,
-    )
+    around = route_around(scenario, params, rho, out, pre, V)
     if out is not start:
         around = np.vstack([start, around])
     press = hold_point(X, c, rho, delta)
@@ -771,14 +784,7 @@ def leave_route(
         high = clear_point(over, [0.0, 1.0], params.park_distance, keep_clear)
         if is_clear(high, keep_clear):
             park = high
-            way = finger_route(
-                lift,
-                park,
-                V,
-                [o.polygon.vertices for o in scenario.obstacles],
-                rho + 0.999 * params.clearance,
-                rho + 0.5 * params.clearance,
-            )
+            way = route_around(scenario, params, rho, lift, park, V)
     paths = concatenate(
         [
             TimedPath(np.array([here, lift]), t, params.approach_speed),

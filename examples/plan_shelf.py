@@ -21,8 +21,8 @@ REPO = Path(__file__).resolve().parents[1]
 def main(argv: list[str] | None = None) -> int:
     """Plans ``models/shelf.yaml``, writes the plan and validates it; returns the exit code."""
     from hierplan.contacts import state_to_str
-    from hierplan.plan import write_plan
     from hierplan.plan_cli import TerminalProgress, summary_table
+    from hierplan.plan_file import write_plan
     from hierplan.planners.hierarchical import plan
     from hierplan.scenario import load_scenario
     from hierplan.validate_plan import validate_plan

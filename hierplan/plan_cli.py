@@ -31,7 +31,7 @@ def run_check(args: argparse.Namespace) -> int:
     """``hierplan check SCENARIO PLAN``: independent re-verification of a plan file."""
     from dataclasses import replace
 
-    from hierplan.plan import PlanFileError, read_plan
+    from hierplan.plan_file import PlanFileError, read_plan
     from hierplan.scenario import load_scenario
     from hierplan.validate_plan import Tolerances, validate_plan
 
@@ -248,7 +248,7 @@ def run_plan(args: argparse.Namespace) -> int:
     ``--simulate``, then executes it: see :func:`hierplan.execution.run.simulate_to_dir`)."""
     from dataclasses import replace
 
-    from hierplan.plan import write_plan
+    from hierplan.plan_file import write_plan
     from hierplan.planners.hierarchical import Backtracking, plan
     from hierplan.scenario import load_scenario
 

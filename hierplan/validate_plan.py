@@ -2,7 +2,7 @@
 
 This module re-verifies a plan with its own small numpy/scipy functions: it imports none of the
 planner's geometry, collision, contact, program or planner modules (only the scenario loader,
-to read the scenario, and :mod:`hierplan.plan`, which is plain data). What it checks, per step
+to read the scenario, and :mod:`hierplan.plan_file`, which is plain data). What it checks, per step
 (``docs/usage.md`` lists the same rules):
 
 * **Sequence.** Step 0 is the ``start`` step at the scenario's start pose with no fingers; the
@@ -55,7 +55,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hierplan.plan import FingerContact, Plan, PlanContact, PlanStep
+from hierplan.plan_file import FingerContact, Plan, PlanContact, PlanStep
 from hierplan.scenario import Scenario
 
 

@@ -43,7 +43,7 @@ from hierplan.execution.routes import finger_route, inflate_convex, segment_ente
 from hierplan.execution.simulate import follows_sequence, simulate
 from hierplan.geometry import cross2, rotate_pose_about, rotate_vectors, transform_points
 from hierplan.motion import Motion
-from hierplan.plan import PlanFileError
+from hierplan.plan_file import PlanFileError
 
 # ------------------------------------------------------------------------------ the plant
 
@@ -182,7 +182,7 @@ def test_reader_reads_a_hand_made_plan():
 
 
 _BAD = [
-    # checked by the format's reader (hierplan.plan), seen through the execution layer
+    # checked by the format's reader (hierplan.plan_file), seen through the execution layer
     (["format"], "hierplan.plan/2", r"bad\.json: format: must be 'hierplan.plan/1'"),
     (["steps", 1, "contact_state"], 3, r"steps\[1\]\.contact_state: is 3 but"),
     (["steps", 2, "motion"], None, r"steps\[2\]\.motion: a transfer step needs its motion"),

@@ -9,7 +9,7 @@ import os
 import pytest
 from plan_builders import grasp_plan, push_plan, tumble_plan
 
-from hierplan.plan import (
+from hierplan.plan_file import (
     FORMAT,
     Failure,
     Plan,

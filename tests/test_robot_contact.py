@@ -31,7 +31,7 @@ from hierplan.contacts import (
 )
 from hierplan.geometry import rotate_vectors, transform_points
 from hierplan.motion import Motion, rotation_about, translation
-from hierplan.plan import Plan
+from hierplan.plan_file import Plan
 from hierplan.planners.robot_contact import (
     FINGER_RADIUS,
     RobotContactStatus,

@@ -23,7 +23,7 @@ from plan_builders import (
 )
 
 from hierplan.cli import main
-from hierplan.plan import Plan, write_plan
+from hierplan.plan_file import Plan, write_plan
 from hierplan.scenario import loads_scenario
 from hierplan.validate_plan import Tolerances, penetration_depths, validate_plan
 
@@ -401,7 +401,7 @@ def test_validator_uses_none_of_the_planner_code():
         elif isinstance(node, ast.ImportFrom):
             imported.add(node.module)
     hierplan = {m for m in imported if m.startswith("hierplan")}
-    assert hierplan == {"hierplan.plan", "hierplan.scenario"}
+    assert hierplan == {"hierplan.plan_file", "hierplan.scenario"}
     code = (
         "import sys, hierplan.validate_plan;"
         "print(sorted(m for m in sys.modules if m.startswith(('hierplan.collision',"

@@ -108,7 +108,7 @@ from hierplan.geometry import (
     wrap_angle,
 )
 from hierplan.motion import Motion
-from hierplan.plan import PlanFileError
+from hierplan.plan_file import PlanFileError
 from hierplan.scenario import Scenario
 
 POINT_TOLERANCE = 2e-3

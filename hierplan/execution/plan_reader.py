@@ -1,12 +1,12 @@
 """Plans as the execution layer reads them: numpy-typed records of a ``hierplan.plan/1`` file.
 
-Files are read by :mod:`hierplan.plan` (the format's reader, which checks every field); this
+Files are read by :mod:`hierplan.plan_file` (the format's reader, which checks every field); this
 module converts the result into records with numpy arrays and contact states as
 :data:`hierplan.contacts.ContactState`, and adds the checks execution relies on: the first step
 is the ``start`` and the first and last steps have no fingers, only the first step is a
 ``start``, and ``k > 0`` on non-prehensile transfers.
 
-Malformed files raise :class:`hierplan.plan.PlanFileError`, naming the file and the field.
+Malformed files raise :class:`hierplan.plan_file.PlanFileError`, naming the file and the field.
 """
 
 from __future__ import annotations
@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from hierplan import plan as plan_file
+from hierplan import plan_file
 from hierplan.contacts import ContactState, PrincipalContact
 from hierplan.geometry import Feature
-from hierplan.plan import PlanFileError
+from hierplan.plan_file import PlanFileError
 
 
 @dataclass(frozen=True)
@@ -143,7 +143,7 @@ def _array(v: Any) -> np.ndarray:
 
 
 def plan_from_file(pf: plan_file.Plan, source: str = "<plan>") -> Plan:
-    """Converts a :class:`hierplan.plan.Plan` and applies the execution checks (module doc).
+    """Converts a :class:`hierplan.plan_file.Plan` and applies the execution checks (module doc).
 
     Raises:
         PlanFileError: listing every problem found.
@@ -205,7 +205,7 @@ def plan_from_file(pf: plan_file.Plan, source: str = "<plan>") -> Plan:
 
 
 def parse_plan(data: Any, source: str = "<plan>") -> Plan:
-    """Reads a decoded JSON plan document (:meth:`hierplan.plan.Plan.from_dict`), converted.
+    """Reads a decoded JSON plan document (:meth:`hierplan.plan_file.Plan.from_dict`), converted.
 
     Raises:
         PlanFileError: naming the file and every bad field.
@@ -214,7 +214,7 @@ def parse_plan(data: Any, source: str = "<plan>") -> Plan:
 
 
 def read_plan(path: str | Path) -> Plan:
-    """Reads a plan file (:func:`hierplan.plan.read_plan`), converted.
+    """Reads a plan file (:func:`hierplan.plan_file.read_plan`), converted.
 
     Raises:
         PlanFileError: unreadable file, invalid JSON (with line and column) or bad fields.

@@ -149,7 +149,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     """``hierplan simulate``: see the module doc for outputs and exit codes."""
     from hierplan.execution.plan_reader import read_plan
     from hierplan.execution.simulate import SimulationParams
-    from hierplan.plan import PlanFileError
+    from hierplan.plan_file import PlanFileError
     from hierplan.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)

@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Any
 import networkx as nx
 import numpy as np
 
-from hierplan.plan import Failure
+from hierplan.plan_file import Failure
 from hierplan.planners.hierarchical import (
     Attempt,
     Backtracking,

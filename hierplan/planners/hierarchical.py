@@ -54,8 +54,8 @@ status ``timeout``. Seeds: the object-contact stage and the first OPG of every c
 ``seed``; resample ``r`` of contact path ``c`` uses ``derived_seed(seed, c, r)``. The same seed
 gives the same plan.
 
-Statistics (:class:`~hierplan.plan.PlanStats`): per stage ``nodes`` and ``path_nodes`` are those
-of the graph that produced the plan (or of the last one built when there is no plan),
+Statistics (:class:`~hierplan.plan_file.PlanStats`): per stage ``nodes`` and ``path_nodes`` are
+those of the graph that produced the plan (or of the last one built when there is no plan),
 ``time_s`` and ``programs_solved`` add up over every attempt; ``backtracks`` counts every return
 to an earlier stage (a failed object-pose or robot-contact run, or a skipped pose path).
 """
@@ -70,7 +70,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from hierplan.plan import (
+from hierplan.plan_file import (
     Failure,
     Plan,
     PlanContact,
@@ -251,7 +251,7 @@ class PlanResult:
         return self.stats.backtracks
 
     def to_plan_file(self) -> Plan:
-        """The plan file (:class:`~hierplan.plan.Plan`) of this result."""
+        """The plan file (:class:`~hierplan.plan_file.Plan`) of this result."""
         from hierplan.contacts import state_to_list
 
         extra = {

@@ -18,8 +18,7 @@ import functools
 import platform
 from pathlib import Path
 
-from hierplan.planners import object_pose
-from hierplan.planners.hierarchical import plan
+from hierplan.planners import object_pose, plan
 from hierplan.scenario import load_scenario
 
 MODELS = Path(__file__).resolve().parents[1] / "models"

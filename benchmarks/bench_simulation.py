@@ -42,7 +42,7 @@ def _cases(
 ) -> list[tuple[str, object, object]]:
     from hierplan.execution import handmade
     from hierplan.execution.plan_reader import parse_plan, plan_from_file, read_plan
-    from hierplan.planners.hierarchical import plan
+    from hierplan.planners import plan
     from hierplan.scenario import load_scenario
 
     out = []

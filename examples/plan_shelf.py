@@ -23,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
     from hierplan.contacts import state_to_str
     from hierplan.plan_cli import TerminalProgress, summary_table
     from hierplan.plan_file import write_plan
-    from hierplan.planners.hierarchical import plan
+    from hierplan.planners import plan
     from hierplan.scenario import load_scenario
     from hierplan.validate_plan import validate_plan
 

@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     """Plans ``models/tumble.yaml``, writes the plan and validates it; returns the exit code."""
     from hierplan.plan_cli import TerminalProgress, summary_table
     from hierplan.plan_file import write_plan
-    from hierplan.planners.hierarchical import plan
+    from hierplan.planners import plan
     from hierplan.scenario import load_scenario
     from hierplan.validate_plan import validate_plan
 

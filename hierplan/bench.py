@@ -159,7 +159,7 @@ def _validity(scenario, result) -> str:  # noqa: ANN001
 
 def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
     """Runs the benchmark and returns the Markdown document (also written to ``cfg.out``)."""
-    from hierplan.planners.hierarchical import plan
+    from hierplan.planners import plan
     from hierplan.scenario import load_scenario
 
     t_start = time.perf_counter()
@@ -391,7 +391,7 @@ class _Steps:
 
 
 def _table_a(scenario, cpath, poses_grid, trials, cfg, step) -> list[tuple[int, dict]]:  # noqa: ANN001
-    from hierplan.planners.hierarchical import plan
+    from hierplan.planners import plan
     from hierplan.planners.object_pose import plan_object_poses
 
     rows = []
@@ -422,7 +422,7 @@ def _table_a(scenario, cpath, poses_grid, trials, cfg, step) -> list[tuple[int, 
 
 
 def _table_b(scenario, cpath, poses, discs, cfg, step) -> tuple[int, list[tuple[int, dict]]]:  # noqa: ANN001
-    from hierplan.planners.hierarchical import plan
+    from hierplan.planners import plan
     from hierplan.planners.robot_contact import plan_robot_contacts
 
     step(f"{scenario.name}: the pose path of a plan with {poses} poses per state")
@@ -481,7 +481,7 @@ def _empty_b(check: str) -> dict:
 
 
 def _table_2(scenario, cpath, poses_grid, discs, cfg, step) -> dict[tuple[int, int], dict]:  # noqa: ANN001
-    from hierplan.planners.hierarchical import plan
+    from hierplan.planners import plan
 
     cells = {}
     for k in poses_grid:
@@ -517,7 +517,7 @@ def _table_2(scenario, cpath, poses_grid, discs, cfg, step) -> dict[tuple[int, i
 
 
 def _targets(cells, measured, shelf, shelf_path, step) -> list[list[Any]]:  # noqa: ANN001
-    from hierplan.planners.hierarchical import plan
+    from hierplan.planners import plan
 
     rows = []
     for (k, d), target, paper in (((5, 12), 1.3, 129.0), ((10, 40), 4.2, 424.0)):

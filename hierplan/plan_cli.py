@@ -249,7 +249,7 @@ def run_plan(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from hierplan.plan_file import write_plan
-    from hierplan.planners.hierarchical import Backtracking, plan
+    from hierplan.planners import Backtracking, plan
     from hierplan.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)

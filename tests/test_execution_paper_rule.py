@@ -17,7 +17,7 @@ from hierplan.execution.controller import ControllerParams
 from hierplan.execution.plan_reader import plan_from_file
 from hierplan.execution.plant import PlantParams
 from hierplan.execution.simulate import simulate
-from hierplan.planners.hierarchical import plan
+from hierplan.planners import plan
 from hierplan.scenario import load_scenario
 
 MODELS = Path(__file__).resolve().parents[1] / "models"

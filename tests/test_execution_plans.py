@@ -19,7 +19,7 @@ from plan_builders import BOX_PUSH
 from hierplan.execution.plan_reader import plan_from_file
 from hierplan.execution.plant import PlantParams
 from hierplan.execution.simulate import simulate
-from hierplan.planners.hierarchical import plan
+from hierplan.planners import plan
 from hierplan.scenario import load_scenario
 from hierplan.viz.keyframes import select_keyframes
 

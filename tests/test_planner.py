@@ -18,7 +18,7 @@ from plan_builders import BOX_PUSH
 from hierplan.cli import main
 from hierplan.plan_cli import TerminalProgress
 from hierplan.plan_file import read_plan, strip_timings
-from hierplan.planners.hierarchical import ProgressEvent, plan
+from hierplan.planners import ProgressEvent, plan
 from hierplan.scenario import load_scenario
 from hierplan.validate_plan import validate_plan
 

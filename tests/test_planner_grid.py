@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hierplan.planners.hierarchical import plan
+from hierplan.planners import plan
 from hierplan.scenario import load_scenario
 from hierplan.validate_plan import validate_plan
 

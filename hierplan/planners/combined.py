@@ -36,17 +36,19 @@ import networkx as nx
 import numpy as np
 
 from hierplan.plan_file import Failure
-from hierplan.planners.hierarchical import (
+from hierplan.planners.result import (
     Attempt,
     Backtracking,
     PlanResult,
     PlanStatus,
     ProgressCallback,
-    _params,
-    _path_text,
-    _Run,
+)
+from hierplan.planners.run import (
+    Run,
     contact_search_tally,
     keep_failure,
+    path_text,
+    plan_params,
     pose_stage_failed,
     run_object_contact_stage,
     run_object_pose_stage,
@@ -211,7 +213,7 @@ def plan_combined(
         contact_search: ``robust`` or ``bfs``, the object-contact stage's ranking of paths.
 
     Returns:
-        A :class:`~hierplan.planners.hierarchical.PlanResult` with planner ``combined``; its
+        A :class:`~hierplan.planners.result.PlanResult` with planner ``combined``; its
         ``stats.extra["combined"]`` has the combined graph's nodes, path nodes, programs solved
         and time (OPG construction included), the figures of the paper's Table II.
     """
@@ -222,7 +224,7 @@ def plan_combined(
     from hierplan.programs.geometric_validity import ValidityChecker
 
     bt = backtracking or Backtracking()
-    run = _Run(scenario, _params(scenario, "combined"), progress)
+    run = Run(scenario, plan_params(scenario, "combined"), progress)
     p = scenario.planner
     seed = p.random_seed
     checker = ValidityChecker(scenario)
@@ -308,7 +310,7 @@ def plan_combined(
             if not ok:
                 last_failure = keep_failure(
                     last_failure,
-                    Failure("robot_contact", f"contact path {ci + 1} ({_path_text(cpath)}): {why}"),
+                    Failure("robot_contact", f"contact path {ci + 1} ({path_text(cpath)}): {why}"),
                 )
                 run.backtracks += 1
                 continue
@@ -348,7 +350,7 @@ def plan_combined(
 
 
 def _timeout(
-    run: _Run,
+    run: Run,
     stage: str,
     path: Sequence[ContactState],
     oc: Any,

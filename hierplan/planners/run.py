@@ -1,0 +1,373 @@
+"""The bookkeeping of one planning run, shared by the hierarchical and the combined planner.
+
+A :class:`Run` holds the clock of the run's time budget, the progress callback, the per-stage
+tallies and the attempts; :func:`run_object_contact_stage` and :func:`run_object_pose_stage` run
+the first two stages once each, tallied on it; :func:`pose_stage_failed` books a failed
+object-pose run (the prefix or state pair banned from later contact paths, paper II's
+backtracking); :func:`keep_failure` picks the failure a run reports.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from hierplan.plan_file import Failure, PlanParams, PlanStats
+from hierplan.planners.result import (
+    MAX_RECORDED_ATTEMPTS,
+    STAGES,
+    Attempt,
+    Backtracking,
+    PlanResult,
+    PlanStatus,
+    ProgressCallback,
+    ProgressEvent,
+    StageTally,
+)
+
+if TYPE_CHECKING:
+    from hierplan.contacts import ContactState
+    from hierplan.planners.object_contact import ObjectContactResult
+    from hierplan.planners.object_pose import ObjectPoseResult
+    from hierplan.planners.robot_contact import RobotContactResult
+    from hierplan.scenario import Scenario
+
+
+def derived_seed(seed: int, *keys: int) -> int:
+    """A seed derived from ``seed`` and integer ``keys`` (``numpy.random.SeedSequence``).
+
+    >>> derived_seed(0, 1, 2) == derived_seed(0, 1, 2) != derived_seed(0, 2, 1)
+    True
+    """
+    return int(np.random.SeedSequence([int(seed), *map(int, keys)]).generate_state(1)[0])
+
+
+class Clock:
+    def __init__(self, limit_s: float) -> None:
+        self.t0 = time.perf_counter()
+        self.limit_s = float(limit_s)
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.t0
+
+    def remaining(self) -> float:
+        return self.limit_s - self.elapsed()
+
+    def expired(self) -> bool:
+        return self.remaining() <= 0.0
+
+
+class Run:
+    """State shared by the parts of one run: clock, progress, tallies, attempts."""
+
+    def __init__(self, scenario: Scenario, params: PlanParams, progress: ProgressCallback | None):
+        self.scenario = scenario
+        self.params = params
+        self.clock = Clock(scenario.planner.time_limit_s)
+        self.progress = progress
+        self.tally = {s: StageTally() for s in STAGES}
+        self.attempts: list[Attempt] = []
+        self.attempts_total = 0
+        self.backtracks = 0
+        self.started: dict[str, int] = {}
+
+    def start(self, stage: str, message: str) -> None:
+        self.started[stage] = self.started.get(stage, 0) + 1
+        if self.progress is not None:
+            self.progress(
+                ProgressEvent(
+                    stage,
+                    "start",
+                    self.started[stage],
+                    message,
+                    self.clock.elapsed(),
+                    self.clock.limit_s,
+                )
+            )
+
+    def done(self, stage: str, ok: bool, message: str) -> None:
+        if self.progress is not None:
+            self.progress(
+                ProgressEvent(
+                    stage,
+                    "done",
+                    self.started.get(stage, 0),
+                    message,
+                    self.clock.elapsed(),
+                    self.clock.limit_s,
+                    ok,
+                )
+            )
+
+    def record(self, attempt: Attempt) -> None:
+        self.attempts_total += 1
+        if len(self.attempts) < MAX_RECORDED_ATTEMPTS:
+            self.attempts.append(attempt)
+
+    def stats(self, extra: dict[str, Any] | None = None) -> PlanStats:
+        return PlanStats(
+            self.tally["object_contact"].stats(),
+            self.tally["object_pose"].stats(),
+            self.tally["robot_contact"].stats(),
+            self.backtracks,
+            self.clock.elapsed(),
+            extra or {},
+        )
+
+    def result(
+        self,
+        status: PlanStatus,
+        failure: Failure | None,
+        contact_path: Sequence[ContactState] = (),
+        oc: ObjectContactResult | None = None,
+        op: ObjectPoseResult | None = None,
+        rc: RobotContactResult | None = None,
+        extra: dict[str, Any] | None = None,
+    ) -> PlanResult:
+        return PlanResult(
+            status=status,
+            scenario=self.scenario,
+            params=self.params,
+            failure=failure,
+            stats=self.stats(extra),
+            attempts=list(self.attempts),
+            attempts_total=self.attempts_total,
+            contact_path=list(contact_path),
+            object_contact=oc,
+            object_pose=op,
+            robot_contact=rc,
+        )
+
+
+def plan_params(scenario: Scenario, planner: str) -> PlanParams:
+    p = scenario.planner
+    return PlanParams(
+        planner,
+        p.poses_per_state,
+        p.surface_discretization,
+        p.random_seed,
+        {
+            "time_limit_s": p.time_limit_s,
+            "prehensile": p.prehensile,
+            "contact_tolerance": p.contact_tolerance,
+        },
+    )
+
+
+def layer_links(op: ObjectPoseResult, layer: int) -> int:
+    """How many OPG edges join a pose of ``layer`` and one of ``layer + 1`` (either way)."""
+    G = op.graph
+    return sum(
+        1
+        for u, v in G.edges
+        if {G.nodes[u]["node"].layer, G.nodes[v]["node"].layer} == {layer, layer + 1}
+    )
+
+
+def reached_layer(op: ObjectPoseResult) -> int:
+    """The highest layer of an OPG reachable from its start node (``-1`` without a start)."""
+    import networkx as nx
+
+    G = op.graph
+    starts = [n for n, d in G.nodes(data=True) if d["node"].kind == "start"]
+    if not starts:
+        return -1
+    reach = nx.descendants(G, starts[0]) | {starts[0]}
+    return max(G.nodes[n]["node"].layer for n in reach)
+
+
+def with_parameters(
+    scenario: Scenario,
+    seed: int | None = None,
+    poses_per_state: int | None = None,
+    surface_discretization: int | None = None,
+    time_limit_s: float | None = None,
+) -> Scenario:
+    """``scenario`` with planner parameters overridden (``None`` keeps the scenario's).
+
+    Raises:
+        ValueError: for values out of range (the ranges of the scenario format).
+    """
+    checks = (
+        ("seed", seed, lambda v: isinstance(v, int) and 0 <= v <= 2**32 - 1, "an integer >= 0"),
+        (
+            "poses_per_state",
+            poses_per_state,
+            lambda v: isinstance(v, int) and v >= 1,
+            "an integer >= 1",
+        ),
+        (
+            "surface_discretization",
+            surface_discretization,
+            lambda v: isinstance(v, int) and v >= 3,
+            "an integer >= 3",
+        ),
+        ("time_limit_s", time_limit_s, lambda v: float(v) > 0, "a number > 0"),
+    )
+    for name, value, ok, what in checks:
+        if value is not None and (isinstance(value, bool) or not ok(value)):
+            raise ValueError(f"{name} must be {what}, got {value!r}")
+    return scenario.with_planner(
+        random_seed=seed,
+        poses_per_state=poses_per_state,
+        surface_discretization=surface_discretization,
+        time_limit_s=None if time_limit_s is None else float(time_limit_s),
+    )
+
+
+_STAGE_DEPTH = {"object_contact": 0, "object_pose": 1, "robot_contact": 2}
+
+
+def run_object_contact_stage(
+    run: Run, scenario: Scenario, seed: int, checker: Any, contact_search: str
+) -> tuple[ObjectContactResult, float]:
+    """Runs the object-contact stage once, tallied and reported on ``run``.
+
+    Returns the result and the time its transition witnesses took so far (inside its ``time_s``).
+    """
+    from hierplan.planners.object_contact import plan_object_contacts
+
+    run.start("object_contact", "building the object-contact graph")
+    oc = plan_object_contacts(
+        scenario,
+        seed=seed,
+        time_limit_s=max(run.clock.remaining(), 1e-3),
+        checker=checker,
+        search=contact_search,
+    )
+    t = run.tally["object_contact"]
+    t.attempts = 1
+    t.nodes = oc.graph.number_of_nodes()
+    t.path_nodes = len(oc.path)
+    t.time_s = oc.time_s
+    t.programs_solved = oc.programs_solved
+    t.extra = {"states_generated": oc.states_generated, "edges": oc.graph.number_of_edges()}
+    witness_s0 = 0.0 if oc.transitions is None else oc.transitions.time_s
+    contact_search_tally(run, oc, witness_s0)
+    run.record(Attempt("object_contact", 0, 0, 0, bool(oc), oc.reason, oc.time_s))
+    run.done(
+        "object_contact",
+        bool(oc),
+        f"{t.nodes} states, path of {t.path_nodes}" if oc else oc.reason,
+    )
+    return oc, witness_s0
+
+
+def run_object_pose_stage(
+    run: Run,
+    scenario: Scenario,
+    cpath: Sequence[ContactState],
+    ci: int,
+    r: int,
+    seed: int,
+    checker: Any,
+) -> ObjectPoseResult:
+    """Runs the object-pose stage on contact path ``ci`` (resample ``r``), tallied on ``run``.
+
+    Resample 0 uses ``seed``; resample ``r > 0`` the seed :func:`derived_seed` gives.
+    """
+    from hierplan.planners.object_pose import plan_object_poses
+
+    op_seed = seed if r == 0 else derived_seed(seed, ci, r)
+    run.start(
+        "object_pose",
+        f"contact path {ci + 1} ({len(cpath)} states), "
+        + ("first sample" if r == 0 else f"resample {r} (seed {op_seed})"),
+    )
+    op = plan_object_poses(
+        scenario,
+        cpath,
+        seed=op_seed,
+        poses_per_state=scenario.planner.poses_per_state,
+        time_limit_s=max(run.clock.remaining(), 1e-3),
+        checker=checker,
+    )
+    t = run.tally["object_pose"]
+    t.attempts += 1
+    t.time_s += op.time_s
+    t.programs_solved += op.counts.validity_programs
+    t.nodes, t.path_nodes = op.counts.nodes, op.counts.path_graph_nodes
+    t.extra = {"path_poses": op.counts.path_nodes, "edges": op.counts.edges}
+    run.record(Attempt("object_pose", ci, r, 0, bool(op), op.reason, op.time_s))
+    run.done(
+        "object_pose",
+        bool(op),
+        f"{op.counts.nodes} nodes, path of {op.counts.path_graph_nodes}" if op else op.reason,
+    )
+    return op
+
+
+def pose_stage_failed(
+    run: Run,
+    bt: Backtracking,
+    op: ObjectPoseResult,
+    cpath: Sequence[ContactState],
+    ci: int,
+    r: int,
+    last_failure: Failure | None,
+    banned: set,
+    banned_edges: set,
+) -> Failure:
+    """Books a failed object-pose run: the failure kept, the prefix or state pair banned from
+    later contact paths (first samples only), one backtrack. Returns the failure to keep."""
+    kept = keep_failure(
+        last_failure,
+        Failure("object_pose", f"contact path {ci + 1} ({path_text(cpath)}): {op.reason}"),
+    )
+    far = reached_layer(op)
+    if bt.prune_failed_prefixes and r == 0 and 0 <= far < len(cpath) - 1:
+        if layer_links(op, far) == 0:
+            banned_edges.add(frozenset(cpath[far : far + 2]))
+        else:
+            banned.add(tuple(cpath[: far + 2]))
+    run.backtracks += 1
+    return kept
+
+
+def contact_search_tally(run: Run, oc: ObjectContactResult | None, witness_s0: float) -> None:
+    """Brings the object-contact tally up to date: the search for further contact paths looks
+    for transition witnesses while the planner backtracks, and that time is the stage's too
+    (``witness_s0``: the witness time already inside ``oc.time_s``)."""
+    if oc is None:
+        return
+    t = run.tally["object_contact"]
+    w = oc.transitions
+    t.time_s = oc.time_s + (0.0 if w is None else w.time_s - witness_s0)
+    if w is not None:
+        t.extra.update(edges_checked=w.checked, edges_witnessed=w.found)
+
+
+def keep_failure(current: Failure | None, new: Failure) -> Failure:
+    """The failure a run reports: the first one at the deepest stage reached.
+
+    >>> a, b = Failure("object_pose", "a"), Failure("robot_contact", "b")
+    >>> keep_failure(keep_failure(keep_failure(None, a), b), Failure("robot_contact", "c")).reason
+    'b'
+    """
+    if current is None or _STAGE_DEPTH[new.stage] > _STAGE_DEPTH[current.stage]:
+        return new
+    return current
+
+
+def path_text(path: Sequence[ContactState]) -> str:
+    from hierplan.contacts import state_to_str
+
+    if len(path) <= 4:
+        return " -> ".join(state_to_str(s) for s in path)
+    return f"{state_to_str(path[0])} -> ... -> {state_to_str(path[-1])}, {len(path)} states"
+
+
+def timeout_result(
+    run: Run,
+    stage: str,
+    path: Sequence[ContactState],
+    oc: ObjectContactResult | None,
+    op: ObjectPoseResult | None,
+    rc: RobotContactResult | None,
+    reason: str | None = None,
+) -> PlanResult:
+    why = reason or f"time limit of {run.clock.limit_s:g} s reached"
+    return run.result(PlanStatus.TIMEOUT, Failure(stage, why), path, oc, op, rc)  # type: ignore[arg-type]

@@ -19,7 +19,7 @@ import platform
 from pathlib import Path
 
 from hierplan.planners import object_pose, plan
-from hierplan.scenario import load_scenario
+from hierplan.problem import load_scenario
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 

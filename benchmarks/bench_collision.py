@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from hierplan.collision import CollisionWorld
-from hierplan.scenario import load_scenario
+from hierplan.problem import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 

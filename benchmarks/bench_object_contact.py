@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from hierplan.planners.object_contact import plan_object_contacts
-from hierplan.scenario import load_scenario
+from hierplan.problem import load_scenario
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 

@@ -30,8 +30,8 @@ from hierplan.contacts import FREE, PrincipalContact
 from hierplan.geometry import Feature
 from hierplan.planners.object_contact import plan_object_contacts
 from hierplan.planners.object_pose import plan_object_poses, plan_over_contact_paths
+from hierplan.problem import load_scenario
 from hierplan.programs.geometric_validity import ValidityChecker
-from hierplan.scenario import load_scenario
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 

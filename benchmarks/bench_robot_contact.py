@@ -27,12 +27,14 @@ from pathlib import Path
 
 import numpy as np
 
-from hierplan.contacts import ContactState, detect_contact_state
+from hierplan.contact_detection import detect_contact_state
+from hierplan.contacts import ContactState
 from hierplan.geometry import transform_points
 from hierplan.motion import Motion, rotation_about, translation
 from hierplan.planners.robot_contact import plan_robot_contacts
+from hierplan.problem import load_scenario
 from hierplan.programs.force_feasibility import ForceFeasibilitySolver
-from hierplan.scenario import Scenario, load_scenario
+from hierplan.scenario import Scenario
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 

@@ -43,7 +43,7 @@ def _cases(
     from hierplan.execution import handmade
     from hierplan.execution.plan_reader import parse_plan, plan_from_file, read_plan
     from hierplan.planners import plan
-    from hierplan.scenario import load_scenario
+    from hierplan.problem import load_scenario
 
     out = []
     if handmade_plans:

@@ -24,7 +24,7 @@ def main(argv: list[str] | None = None) -> int:
     from hierplan.plan_cli import TerminalProgress, summary_table
     from hierplan.plan_file import write_plan
     from hierplan.planners import plan
-    from hierplan.scenario import load_scenario
+    from hierplan.problem import load_scenario
     from hierplan.validate_plan import validate_plan
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -160,7 +160,7 @@ def _validity(scenario, result) -> str:  # noqa: ANN001
 def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
     """Runs the benchmark and returns the Markdown document (also written to ``cfg.out``)."""
     from hierplan.planners import plan
-    from hierplan.scenario import load_scenario
+    from hierplan.problem import load_scenario
 
     t_start = time.perf_counter()
     now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")

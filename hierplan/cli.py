@@ -13,7 +13,7 @@ To add a subcommand::
 
     @command("plan", "plan a scenario and write the plan file", _plan_arguments)
     def cmd_plan(args: argparse.Namespace) -> int:
-        from hierplan.scenario import load_scenario
+        from hierplan.problem import load_scenario
         ...
         return EXIT_OK
 
@@ -97,7 +97,8 @@ def _validate_arguments(p: argparse.ArgumentParser) -> None:
     _validate_arguments,
 )
 def cmd_validate(args: argparse.Namespace) -> int:
-    from hierplan.scenario import ScenarioError, load_scenario
+    from hierplan.problem import load_scenario
+    from hierplan.scenario import ScenarioError
 
     failed = False
     for path in args.scenarios:
@@ -133,7 +134,7 @@ def _show_arguments(p: argparse.ArgumentParser) -> None:
 )
 def cmd_show(args: argparse.Namespace) -> int:
     from hierplan.io import write_atomic
-    from hierplan.scenario import load_scenario
+    from hierplan.problem import load_scenario
 
     scenario = load_scenario(args.scenario, check_physics=not args.no_physics)
     from hierplan.viz.figures import scenario_png

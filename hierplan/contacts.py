@@ -1,5 +1,8 @@
 """Principal contacts, object-contact states, containment and detection (paper IV-A, Fig. 7).
 
+Pure feature geometry: nothing here knows a scenario. The contacts of a scenario's object at a
+pose (all its obstacles, its tolerance) are :mod:`hierplan.contact_detection`.
+
 A principal contact (PC) ``(O_k, phi_i, phi_j)`` pairs a feature ``phi_i`` of the object with a
 feature ``phi_j`` of obstacle ``O_k`` (Xiao and Ji). A contact state is a set of PCs; the empty
 set is the free state.
@@ -16,14 +19,10 @@ from __future__ import annotations
 import itertools
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hierplan.geometry import ConvexPolygon, Feature, Pose, cross2
-
-if TYPE_CHECKING:
-    from hierplan.scenario import Scenario
 
 ContactState = frozenset["PrincipalContact"]
 """A set of principal contacts; ``frozenset()`` is the free state."""
@@ -301,55 +300,3 @@ def detect_pcs(
         for z in found
         if not any(pc_contains(w, z, object_polygon, polys) for w in found if w != z)
     )
-
-
-def detect_contact_state(scenario: Scenario, X_WO: Pose, tol: float | None = None) -> ContactState:
-    """The contact state of the object at ``X_WO`` (all obstacles; tolerance from the scenario)."""
-    tol = scenario.planner.contact_tolerance if tol is None else tol
-    out: set[PrincipalContact] = set()
-    poly = scenario.object.polygon
-    for o in scenario.obstacles:
-        out |= detect_pcs(poly, o.name, o.polygon, X_WO, tol)
-    return frozenset(out)
-
-
-def environment_contact_points(
-    scenario: Scenario, X_WO: Pose, state: ContactState
-) -> list[ContactPoint]:
-    """Point contacts the environment exerts through ``state`` at pose ``X_WO`` (paper IV-C).
-
-    A vertex-edge PC acts at the object vertex with the obstacle edge's normal; an edge-vertex PC
-    at the obstacle vertex with the object edge's inward normal; an edge-edge PC is two point
-    contacts at the ends of the overlap of the two edges, with the obstacle edge's normal; a
-    vertex-vertex PC is two point contacts at the shared point with the normals of the two
-    obstacle edges that meet there (its friction cones together span the possible forces).
-    """
-    poly = scenario.object.polygon
-    V = poly.at(X_WO)
-    N_obj = poly.normals_at(X_WO)
-    out: list[ContactPoint] = []
-    for pc in state_key(state):
-        obs = scenario.obstacle(pc.obstacle).polygon
-        Q = obs.vertices
-        if pc.kind == "vertex-edge":
-            out.append(
-                ContactPoint(pc.obstacle, V[pc.object.index], obs.normals[pc.fixed.index], pc)
-            )
-        elif pc.kind == "edge-vertex":
-            out.append(ContactPoint(pc.obstacle, Q[pc.fixed.index], -N_obj[pc.object.index], pc))
-        elif pc.kind == "edge-edge":
-            ja, jb = obs.edge_endpoints(pc.fixed.index)
-            ia, ib = poly.edge_endpoints(pc.object.index)
-            a, b = Q[ja], Q[jb]
-            u = (b - a) / np.hypot(*(b - a))
-            L = float(np.hypot(*(b - a)))
-            ts = [float((V[ia] - a) @ u), float((V[ib] - a) @ u)]
-            lo, hi = max(0.0, min(ts)), min(L, max(ts))
-            n_W = obs.normals[pc.fixed.index]
-            for t in (lo, hi):
-                out.append(ContactPoint(pc.obstacle, a + t * u, n_W, pc))
-        else:  # vertex-vertex
-            e1, e2 = obs.vertex_edges(pc.fixed.index)
-            for e in (e1, e2):
-                out.append(ContactPoint(pc.obstacle, Q[pc.fixed.index], obs.normals[e], pc))
-    return out

@@ -32,7 +32,7 @@ def run_check(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from hierplan.plan_file import PlanFileError, read_plan
-    from hierplan.scenario import load_scenario
+    from hierplan.problem import load_scenario
     from hierplan.validate_plan import Tolerances, validate_plan
 
     scenario = load_scenario(args.scenario, check_physics=False)
@@ -250,7 +250,7 @@ def run_plan(args: argparse.Namespace) -> int:
 
     from hierplan.plan_file import write_plan
     from hierplan.planners import Backtracking, plan
-    from hierplan.scenario import load_scenario
+    from hierplan.problem import load_scenario
 
     scenario = load_scenario(args.scenario)
     backtracking = Backtracking()

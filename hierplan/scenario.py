@@ -4,7 +4,11 @@ A scenario describes one planning problem (paper section IV, "Formally, we are g
 convex object, fixed convex obstacles, a robot of point fingers with friction and a force limit,
 and statically stable start and goal poses. ``docs/scenarios.md`` documents every key.
 
-Loading never raises anything but :class:`ScenarioError` for bad input; the error lists every
+This module is the format alone: it reads and checks every field, and knows no physics. Whether
+the start and goal poses are collision-free and statically stable without fingers is judged by
+:mod:`hierplan.problem` (which :func:`hierplan.load_scenario` calls).
+
+Reading never raises anything but :class:`ScenarioError` for bad input; the error lists every
 problem found, each naming the file and the field.
 """
 
@@ -345,14 +349,15 @@ def _feature(
     return f
 
 
-def parse_scenario(data: Any, file: str = "<string>", check_physics: bool = True) -> Scenario:
-    """Builds a :class:`Scenario` from a parsed YAML document.
+def parse_scenario(data: Any, file: str = "<string>") -> Scenario:
+    """Builds a :class:`Scenario` from a parsed YAML document: the format and every field.
+
+    Whether the start and goal poses are collision-free and statically stable is a question
+    for the programs: :func:`hierplan.problem.start_goal_problems`.
 
     Args:
         data: the document (mappings, lists, scalars).
         file: the file name used in messages.
-        check_physics: also reject start or goal poses that penetrate an obstacle or are not
-            statically stable without robot contacts (paper IV requires both).
 
     Raises:
         ScenarioError: listing every problem found.
@@ -520,10 +525,6 @@ def parse_scenario(data: Any, file: str = "<string>", check_physics: bool = True
         planner=planner,
         source=file,
     )
-    if check_physics:
-        problems = physical_problems(scenario)
-        if problems:
-            raise ScenarioError(problems)
     return scenario
 
 
@@ -533,42 +534,9 @@ def _origin_inside(poly: ConvexPolygon) -> bool:
     return bool(np.all(e[:, 0] * (-v[:, 1]) - e[:, 1] * (-v[:, 0]) > 0))
 
 
-def physical_problems(scenario: Scenario) -> list[Problem]:
-    """Checks that start and goal are collision-free and statically stable without fingers.
-
-    Stability is a force-balance QP on the environment contacts detected at the pose
-    (:func:`hierplan.programs.force_feasibility.is_statically_stable`).
-    """
-    from hierplan.collision import CollisionWorld
-    from hierplan.contacts import detect_contact_state, state_to_str
-    from hierplan.programs.force_feasibility import is_statically_stable
-
-    world = CollisionWorld.from_scenario(scenario)
-    tol = scenario.planner.contact_tolerance
-    problems = []
-    for key, X in (("start", scenario.X_WO_start), ("goal", scenario.X_WO_goal)):
-        depth = world.penetration_depth(X)
-        if depth > tol:
-            hits = ", ".join(p.obstacle for p in world.penetrations(X) if p.depth > tol)
-            problems.append(
-                Problem(scenario.source, key, f"the object penetrates {hits} by {depth:.4g} m")
-            )
-            continue
-        state = detect_contact_state(scenario, X)
-        if not is_statically_stable(scenario, X, state):
-            problems.append(
-                Problem(
-                    scenario.source,
-                    key,
-                    "the object is not statically stable here without robot contacts "
-                    f"(contacts: {state_to_str(state)})",
-                )
-            )
-    return problems
-
-
-def load_scenario(path: str | Path, check_physics: bool = True) -> Scenario:
-    """Loads and validates a scenario file.
+def read_scenario(path: str | Path) -> Scenario:
+    """Reads a scenario file and validates its format and fields (not the physics of its start
+    and goal: :func:`hierplan.problem.load_scenario` adds those).
 
     Raises:
         ScenarioError: for an unreadable file, YAML syntax errors (with the line) and every
@@ -582,7 +550,7 @@ def load_scenario(path: str | Path, check_physics: bool = True) -> Scenario:
         raise ScenarioError([Problem(file, "", "no such file")]) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError([Problem(file, "", f"cannot read the file: {exc}")]) from None
-    return loads_scenario(text, file, check_physics)
+    return read_scenario_text(text, file)
 
 
 class _Loader(yaml.SafeLoader):
@@ -600,8 +568,8 @@ _Loader.add_implicit_resolver(
 )
 
 
-def loads_scenario(text: str, file: str = "<string>", check_physics: bool = True) -> Scenario:
-    """Parses and validates a scenario from YAML text."""
+def read_scenario_text(text: str, file: str = "<string>") -> Scenario:
+    """Parses a scenario from YAML text and validates its format and fields."""
     try:
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
@@ -609,4 +577,4 @@ def loads_scenario(text: str, file: str = "<string>", check_physics: bool = True
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc)
         raise ScenarioError([Problem(file, where, f"YAML syntax error: {problem}")]) from None
-    return parse_scenario(data, file, check_physics)
+    return parse_scenario(data, file)

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, settings
 
-from hierplan.scenario import Scenario, load_scenario
+from hierplan.problem import load_scenario
+from hierplan.scenario import Scenario
 
 settings.register_profile(
     "hierplan",

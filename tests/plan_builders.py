@@ -9,7 +9,8 @@ from __future__ import annotations
 import copy
 import math
 
-from hierplan.scenario import Scenario, loads_scenario
+from hierplan.problem import loads_scenario
+from hierplan.scenario import Scenario
 
 G = 9.81
 MU_TABLE = 0.5

@@ -252,7 +252,7 @@ def test_corner_to_corner_touch_has_zero_depth():
     import shapely.geometry as sg
 
     from hierplan.geometry import rotate_vectors
-    from hierplan.scenario import load_scenario
+    from hierplan.problem import load_scenario
 
     scenario = load_scenario("models/tumble.yaml")
     world = CollisionWorld.from_scenario(scenario)
@@ -281,7 +281,7 @@ def test_depth_equals_the_exact_separating_axis_depth(model):
     poses with an object vertex on an obstacle vertex, where pymunk is unreliable)."""
     from hierplan.collision import sat_separation
     from hierplan.geometry import rotate_vectors
-    from hierplan.scenario import load_scenario
+    from hierplan.problem import load_scenario
 
     scenario = load_scenario(model)
     world = CollisionWorld.from_scenario(scenario)

@@ -9,13 +9,12 @@ import math
 import numpy as np
 import pytest
 
+from hierplan.contact_detection import detect_contact_state, environment_contact_points
 from hierplan.contacts import (
     FREE,
     PrincipalContact,
     contained_pcs,
-    detect_contact_state,
     detect_pcs,
-    environment_contact_points,
     is_normalized,
     less_constrained_neighbours,
     pc_contains,

@@ -18,10 +18,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from hierplan.contacts import detect_contact_state, environment_contact_points
+from hierplan.contact_detection import detect_contact_state, environment_contact_points
 from hierplan.geometry import transform_points
 from hierplan.motion import rotation_about, translation
 from hierplan.planners.object_pose import _contact_modes
+from hierplan.problem import load_scenario
 from hierplan.programs.force_feasibility import (
     CONE_TOL,
     EQUILIBRIUM_TOL,
@@ -38,7 +39,6 @@ from hierplan.programs.force_feasibility import (
     static_stability,
     stored_contact_modes,
 )
-from hierplan.scenario import load_scenario
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 M, G = 1.0, 9.81

@@ -12,13 +12,13 @@ import pytest
 from hierplan.collision import CollisionWorld
 from hierplan.contacts import PrincipalContact
 from hierplan.geometry import Feature, rotate_vectors
+from hierplan.problem import loads_scenario
 from hierplan.programs.geometric_validity import (
     ValidityChecker,
     build_geometric_validity_program,
     realizes,
     solve_geometric_validity,
 )
-from hierplan.scenario import loads_scenario
 
 BOTH = ["table", "block"]
 

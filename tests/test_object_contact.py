@@ -15,14 +15,8 @@ from conftest import MODELS
 
 from hierplan.cli import main
 from hierplan.collision import CollisionWorld
-from hierplan.contacts import (
-    FREE,
-    PrincipalContact,
-    detect_contact_state,
-    state_contains,
-    state_from_list,
-    state_to_str,
-)
+from hierplan.contact_detection import detect_contact_state
+from hierplan.contacts import FREE, PrincipalContact, state_contains, state_from_list, state_to_str
 from hierplan.geometry import Feature
 from hierplan.planners.object_contact import (
     OCGStatus,
@@ -36,8 +30,8 @@ from hierplan.planners.object_contact import (
     piece_contains,
     plan_object_contacts,
 )
+from hierplan.problem import loads_scenario
 from hierplan.programs.geometric_validity import ValidityChecker, realizes
-from hierplan.scenario import loads_scenario
 
 
 def pc(obstacle: str, a: str, b: str) -> PrincipalContact:

@@ -13,13 +13,8 @@ import numpy as np
 import pytest
 
 from hierplan.collision import PENETRATION_TOLERANCE, CollisionWorld
-from hierplan.contacts import (
-    FREE,
-    ContactState,
-    PrincipalContact,
-    detect_contact_state,
-    environment_contact_points,
-)
+from hierplan.contact_detection import detect_contact_state, environment_contact_points
+from hierplan.contacts import FREE, ContactState, PrincipalContact
 from hierplan.geometry import ConvexPolygon, Feature, rotate_pose_about, wrap_angle
 from hierplan.planners.object_pose import (
     UNSTABLE_POSE_COST_M,

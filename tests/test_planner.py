@@ -19,7 +19,7 @@ from hierplan.cli import main
 from hierplan.plan_cli import TerminalProgress
 from hierplan.plan_file import read_plan, strip_timings
 from hierplan.planners import ProgressEvent, plan
-from hierplan.scenario import load_scenario
+from hierplan.problem import load_scenario
 from hierplan.validate_plan import validate_plan
 
 REPO = Path(__file__).resolve().parents[1]

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from hierplan.planners import plan
-from hierplan.scenario import load_scenario
+from hierplan.problem import load_scenario
 from hierplan.validate_plan import validate_plan
 
 MODELS = Path(__file__).resolve().parents[1] / "models"

@@ -23,12 +23,8 @@ import numpy as np
 import pytest
 import shapely
 
-from hierplan.contacts import (
-    ContactState,
-    detect_contact_state,
-    environment_contact_points,
-    state_from_list,
-)
+from hierplan.contact_detection import detect_contact_state, environment_contact_points
+from hierplan.contacts import ContactState, state_from_list
 from hierplan.geometry import rotate_vectors, transform_points
 from hierplan.motion import Motion, rotation_about, translation
 from hierplan.plan_file import Plan

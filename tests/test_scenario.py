@@ -19,17 +19,11 @@ from conftest import BROKEN, MODELS
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hierplan.contacts import PrincipalContact, detect_contact_state, state_to_str
+from hierplan.contact_detection import detect_contact_state
+from hierplan.contacts import PrincipalContact, state_to_str
 from hierplan.geometry import Feature
-from hierplan.scenario import (
-    PlannerParams,
-    Problem,
-    Scenario,
-    ScenarioError,
-    load_scenario,
-    loads_scenario,
-    parse_scenario,
-)
+from hierplan.problem import load_scenario, loads_scenario, parse_problem
+from hierplan.scenario import PlannerParams, Problem, Scenario, ScenarioError
 
 CASES = sorted(p.stem for p in BROKEN.glob("*.yaml"))
 TOP_LEVEL_FAULTS = {"not_a_mapping", "empty_file"}  # nothing narrower than the file to name
@@ -268,7 +262,7 @@ def mutated_documents(draw):
 @given(mutated_documents())
 def test_malformed_documents_raise_only_scenario_errors(doc):
     try:
-        s = parse_scenario(doc, "fuzz.yaml")
+        s = parse_problem(doc, "fuzz.yaml")
     except ScenarioError as exc:
         assert exc.problems
         for p in exc.problems:

@@ -24,7 +24,7 @@ from plan_builders import (
 
 from hierplan.cli import main
 from hierplan.plan_file import Plan, write_plan
-from hierplan.scenario import loads_scenario
+from hierplan.problem import loads_scenario
 from hierplan.validate_plan import Tolerances, penetration_depths, validate_plan
 
 REPO = Path(__file__).resolve().parents[1]

@@ -14,7 +14,7 @@ Transfer (``X_{k-1} -> X_k`` by a translation, a rotation about ``pivot`` or a p
 
     A translation or rotation is executed by *wrench feedback* on the object's pose. Its
     environment contacts ``E`` are detected at the measured pose ``X`` (features within
-    ``contact_detection``, :func:`~hierplan.contacts.environment_contact_points`); each gets a
+    ``contact_detection``, :func:`~hierplan.contact_detection.environment_contact_points`); each gets a
     mode from the velocity ``v`` the planned motion gives its point (at ``X``): sticking when
     ``|v| <= 0.05 L`` (a pivot; ``L`` the contact travel of the step) or ``v . n < -|v| / 2``
     (the motion pushes into it), dropped when ``v . n > |v| / 2`` (it opens), else sliding
@@ -86,7 +86,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, EventStatus, LeafSystem, State
 
-from hierplan.contacts import ContactState, detect_contact_state, environment_contact_points
+from hierplan.contact_detection import detect_contact_state, environment_contact_points
+from hierplan.contacts import ContactState
 from hierplan.execution.plan_reader import FingerContact, Plan, PlanStep
 from hierplan.execution.plant import PlanarPlant
 from hierplan.execution.routes import (
@@ -518,8 +519,8 @@ def environment_contacts(
 ) -> list[WrenchContact]:
     """The environment's point contacts on the object at ``X``, with their modes.
 
-    The features within ``tol`` (:func:`~hierplan.contacts.detect_contact_state`) give the
-    points (:func:`~hierplan.contacts.environment_contact_points`). A point's mode comes from
+    The features within ``tol`` (:func:`~hierplan.contact_detection.detect_contact_state`) give the
+    points (:func:`~hierplan.contact_detection.environment_contact_points`). A point's mode comes from
     the velocity ``v`` the planned ``motion`` gives it at ``X`` (per unit progress,
     :func:`point_velocity_at`) against its normal ``n``: sticking when ``|v| <= 0.05 travel``
     (a pivot) or ``v . n < -|v| / 2`` (the motion pushes into it), dropped when

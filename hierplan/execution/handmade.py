@@ -27,7 +27,8 @@ import math
 import numpy as np
 
 from hierplan.geometry import rotate_pose_about, rotate_vectors, transform_points
-from hierplan.scenario import Scenario, loads_scenario
+from hierplan.problem import loads_scenario
+from hierplan.scenario import Scenario
 
 TABLE = """
 obstacles:

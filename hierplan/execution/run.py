@@ -150,7 +150,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     from hierplan.execution.plan_reader import read_plan
     from hierplan.execution.simulate import SimulationParams
     from hierplan.plan_file import PlanFileError
-    from hierplan.scenario import load_scenario
+    from hierplan.problem import load_scenario
 
     scenario = load_scenario(args.scenario)
     try:

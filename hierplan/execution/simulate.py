@@ -9,7 +9,7 @@ Success means the object ends within ``position_tolerance`` (default 1 cm) and
 fails to converge the run stops there and is unsuccessful, with the solver's message as reason
 (an outcome, not an exception). The result also reports whether the object
 passed through the planned contact-state sequence: the states detected on the simulated poses
-(:func:`hierplan.contacts.detect_contact_state` with ``state_tolerance``, default 3 mm, larger
+(:func:`hierplan.contact_detection.detect_contact_state` with ``state_tolerance``, default 3 mm, larger
 than the planner's because simulated contacts are compliant and the object rocks slightly)
 merged into a sequence of distinct states, must contain the planned sequence in order (other
 states may come between, as when a corner lifts on its way from one face to another).
@@ -28,7 +28,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from hierplan.collision import CollisionWorld
-from hierplan.contacts import ContactState, detect_contact_state, state_to_list, state_to_str
+from hierplan.contact_detection import detect_contact_state
+from hierplan.contacts import ContactState, state_to_list, state_to_str
 from hierplan.execution.controller import ControllerParams, PlanController
 from hierplan.execution.plan_reader import Plan
 from hierplan.execution.plant import PlanarPlant, PlantParams, add_planar_system

@@ -86,11 +86,11 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from hierplan.contact_detection import detect_contact_state
 from hierplan.contacts import (
     FREE,
     ContactState,
     PrincipalContact,
-    detect_contact_state,
     is_normalized,
     less_constrained_neighbours,
     pc_contains,

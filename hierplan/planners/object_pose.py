@@ -69,13 +69,13 @@ import networkx as nx
 import numpy as np
 
 from hierplan.collision import PENETRATION_TOLERANCE, CollisionWorld
+from hierplan.contact_detection import environment_contact_points
 from hierplan.contacts import (
     FREE,
     ContactPoint,
     ContactState,
     PrincipalContact,
     detect_pcs,
-    environment_contact_points,
     pc_contains,
     state_contains,
     state_key,

@@ -228,7 +228,7 @@ def environment_force_contacts(
             ``penetrating``, or no stored mode and :meth:`Motion.contact_mode` finds none):
             such a motion is not a valid object-pose edge. Also for malformed stored modes.
     """
-    from hierplan.contacts import environment_contact_points
+    from hierplan.contact_detection import environment_contact_points
 
     cps = environment_contact_points(scenario, X_WO, state)
     modes: list[str | None] | None = None

@@ -32,14 +32,8 @@ from pydrake.solvers import (
 from pydrake.symbolic import cos, sin
 
 from hierplan.collision import PENETRATION_TOLERANCE, CollisionWorld
-from hierplan.contacts import (
-    FREE,
-    ContactState,
-    PrincipalContact,
-    detect_contact_state,
-    is_normalized,
-    state_key,
-)
+from hierplan.contact_detection import detect_contact_state
+from hierplan.contacts import FREE, ContactState, PrincipalContact, is_normalized, state_key
 from hierplan.geometry import Pose, rotate_vectors, wrap_angle
 from hierplan.scenario import Scenario
 

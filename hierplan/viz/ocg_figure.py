@@ -127,7 +127,7 @@ def run_ocg(args: argparse.Namespace) -> int:
     """
     from hierplan.io import write_atomic, write_json_atomic
     from hierplan.planners.object_contact import plan_object_contacts
-    from hierplan.scenario import load_scenario
+    from hierplan.problem import load_scenario
 
     if args.seed is not None and args.seed < 0:
         print(f"--seed must be >= 0, got {args.seed}", file=sys.stderr)

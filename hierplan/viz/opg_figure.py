@@ -143,8 +143,8 @@ def run_opg(args: argparse.Namespace) -> int:
     from hierplan.io import write_atomic, write_json_atomic
     from hierplan.planners.object_contact import plan_object_contacts
     from hierplan.planners.object_pose import plan_over_contact_paths
+    from hierplan.problem import load_scenario
     from hierplan.programs.geometric_validity import ValidityChecker
-    from hierplan.scenario import load_scenario
 
     for name, value, low in (
         ("--seed", args.seed, 0),

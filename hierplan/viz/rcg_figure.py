@@ -200,7 +200,7 @@ def run_rcg(args: argparse.Namespace) -> int:
     from hierplan.io import write_atomic
     from hierplan.planners.object_contact import plan_object_contacts
     from hierplan.planners.object_pose import plan_object_poses
-    from hierplan.scenario import load_scenario
+    from hierplan.problem import load_scenario
 
     for flag, value, low in (
         ("--surface-discretization", args.surface_discretization, 3),

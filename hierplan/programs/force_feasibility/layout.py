@@ -1,0 +1,261 @@
+"""One built force program per contact pattern, updated in place (paper IV-C, eqs. (1)-(3)).
+
+:class:`Pattern` is what fixes a program's structure (per contact: finger or not, friction
+mode; motion or not; finger bounds or not). :class:`Layout` is one Drake
+:class:`MathematicalProgram` of a pattern with its index arrays, preallocated coefficient
+matrices and binding evaluators: new data costs a few array writes and one
+``UpdateCoefficients`` per binding whose data changed. It solves with Drake's
+:class:`ClarabelSolver` (one instance, shared by every layout) and decodes the answer into a
+:class:`~hierplan.programs.force_feasibility.solution.ForceSolution` with its residual checks.
+Both the one-off builders (:mod:`.program`) and the cached solver (:mod:`.solver`) use it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+from pydrake.solvers import (
+    Binding,
+    ClarabelSolver,
+    MathematicalProgram,
+    MathematicalProgramResult,
+)
+
+from hierplan.programs.force_feasibility.contacts import ForceContact
+from hierplan.programs.force_feasibility.solution import (
+    CONE_TOL,
+    EQUILIBRIUM_TOL,
+    ForceSolution,
+    SolutionStatus,
+)
+
+_ROLES = ("equilibrium", "friction", "unilateral", "sliding", "finger_bound", "k_min")
+_INFEASIBLE = ("PrimalInfeasible", "AlmostPrimalInfeasible")
+_SOLVER = ClarabelSolver()
+
+
+class Pattern(NamedTuple):
+    """What fixes a program's structure: per contact (is finger, friction mode), and flags.
+
+    A friction mode of ``unlimited`` (no friction row) exists only in relaxed programs built to
+    diagnose infeasibility.
+    """
+
+    contacts: tuple[tuple[bool, str], ...]
+    motion: bool
+    bounded: bool
+    k_bounded: bool = True
+
+
+UNSET = object()
+_NAN3 = (math.nan, math.nan, math.nan)
+_EMPTY = np.zeros(0)
+_LORENTZ_A = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+
+
+class Layout:
+    """One built program of a pattern, with its index arrays, preallocated coefficient matrices
+    and binding evaluators, so that new data costs a few array writes and one
+    ``UpdateCoefficients`` per binding whose data changed.
+
+    ``B`` stacks, over the decision vector ``x = (f, k)``: the equilibrium rows (3), the sliding
+    rows, the friction rows and the ``-f_n <= 0`` rows. ``B x - b`` is zero on the first two
+    groups and non-positive on the last two at a solution; ``b`` is zero except ``b[1] = m g``.
+    The equilibrium block ``B[:3]`` is rewritten for every problem; the friction and sliding
+    blocks only when the friction coefficients or slip signs change.
+    """
+
+    def __init__(self, pattern: Pattern, names: Sequence[str]) -> None:
+        self.pattern = pattern
+        n = len(pattern.contacts)
+        modes = [m for _, m in pattern.contacts]
+        self.n = n
+        self.motion = pattern.motion
+        self.k_bounded = pattern.motion and pattern.k_bounded
+        self.bounded = pattern.bounded
+        self.nv = 2 * n + int(pattern.motion)
+        self.stick = np.array([i for i, m in enumerate(modes) if m == "sticking"], dtype=int)
+        self.slide = np.array([i for i, m in enumerate(modes) if m == "sliding"], dtype=int)
+        self.fingers = np.array([i for i, (fg, _) in enumerate(pattern.contacts) if fg], int)
+        self.stick_list = self.stick.tolist()
+        self.slide_list = self.slide.tolist()
+        self.finger_list = self.fingers.tolist()
+        ns, nk = len(self.slide), len(self.stick)
+        self.ns, self.nk, self.ns3 = ns, nk, 3 + ns
+        self.B = np.zeros((3 + ns + 2 * nk + n, self.nv))
+        self.b = np.zeros(3 + ns + 2 * nk + n)
+        self.E = self.B[:3]
+        self.e = self.b[:3]
+        self.E2n = self.B[:3, : 2 * n]
+        self.kcol = self.B[:3, 2 * n] if pattern.motion else None
+        self.S = self.B[3 : 3 + ns, : 2 * n]
+        self.A = self.B[3 + ns : 3 + ns + 2 * nk, : 2 * n]
+        rows = np.arange(ns)
+        self.S[rows, 2 * self.slide + 1] = 1.0
+        self.slide_at = (rows, 2 * self.slide)
+        j = np.arange(nk)
+        self.A[2 * j, 2 * self.stick + 1] = 1.0
+        self.A[2 * j + 1, 2 * self.stick + 1] = -1.0
+        self.fric_at = (np.concatenate([2 * j, 2 * j + 1]), np.tile(2 * self.stick, 2))
+        self.B[3 + ns + 2 * nk + np.arange(n), 2 * np.arange(n)] = -1.0
+        self.fric_lb = np.full(2 * nk, -np.inf)
+        self.fric_ub = np.zeros(2 * nk)
+        self.W = np.zeros((3, 2 * n))
+        self.Tc = np.eye(3)  # [1 0 0; 0 1 0; c_y -c_x 1] maps origin wrenches to ones about c
+        self.mu_stick: tuple[float, ...] | None = None
+        self.mu_slide: tuple[float, ...] | None = None
+        self.max_force: object = UNSET
+        self.k_min: object = UNSET
+        self.mg = 0.0
+        self._build_program(names)
+
+    def _build_program(self, names: Sequence[str]) -> None:
+        pattern, n = self.pattern, self.n
+        prog = MathematicalProgram()
+        # One vector, so that the decision-variable order is (f_n_0, f_t_0, f_n_1, ..., k).
+        fv = prog.NewContinuousVariables(2 * n, "f")
+        f = fv.reshape(n, 2)
+        k = prog.NewContinuousVariables(1, "k")[0] if pattern.motion else None
+        xv = np.append(fv, k) if pattern.motion else fv
+        bindings: dict[str, list[Binding]] = {r: [] for r in _ROLES}
+        cost = None
+        if n:
+            cost = prog.AddQuadraticCost(2.0 * np.eye(2 * n), np.zeros(2 * n), fv, is_convex=True)
+            cost.evaluator().set_description("min f^T f")
+        if self.nv:
+            b = prog.AddLinearEqualityConstraint(np.ones((3, self.nv)), np.zeros(3), xv)
+            b.evaluator().set_description(
+                "equilibrium: net wrench + gravity = k d (fx, fy, torque)"
+            )
+            bindings["equilibrium"].append(b)
+        if n:
+            b = prog.AddBoundingBoxConstraint(0.0, np.inf, f[:, 0])
+            b.evaluator().set_description("unilateral: f_n >= 0 at " + ",".join(names))
+            bindings["unilateral"].append(b)
+        if self.nk:
+            b = prog.AddLinearConstraint(
+                np.ones((2 * self.nk, 2 * n)), self.fric_lb, self.fric_ub, fv
+            )
+            b.evaluator().set_description(
+                "friction: +-f_t - mu f_n <= 0 at " + ",".join(names[i] for i in self.stick_list)
+            )
+            bindings["friction"].append(b)
+        if self.ns:
+            b = prog.AddLinearEqualityConstraint(np.ones((self.ns, 2 * n)), np.zeros(self.ns), fv)
+            b.evaluator().set_description(
+                "sliding: f_t + s mu f_n = 0 at " + ",".join(names[i] for i in self.slide_list)
+            )
+            bindings["sliding"].append(b)
+        if pattern.bounded:
+            for i in self.finger_list:
+                b = prog.AddLorentzConeConstraint(_LORENTZ_A, np.array([1.0, 0.0, 0.0]), f[i])
+                b.evaluator().set_description(f"finger_bound: |f| <= max_force at {names[i]}")
+                bindings["finger_bound"].append(b)
+        if self.k_bounded:
+            b = prog.AddBoundingBoxConstraint(0.0, np.inf, k)
+            b.evaluator().set_description("k_min: k >= k_min")
+            bindings["k_min"].append(b)
+        self.prog, self.f, self.k, self.bindings, self.cost = prog, f, k, bindings, cost
+        self.eq_eval = bindings["equilibrium"][0].evaluator() if self.nv else None
+        self.fric_eval = bindings["friction"][0].evaluator() if self.nk else None
+        self.slide_eval = bindings["sliding"][0].evaluator() if self.ns else None
+        self.cone_evals = [b.evaluator() for b in bindings["finger_bound"]]
+        self.k_eval = bindings["k_min"][0].evaluator() if self.k_bounded else None
+
+    def set_data(
+        self,
+        contacts: Sequence[ForceContact],
+        mg: float,
+        cx: float,
+        cy: float,
+        max_force: float | None,
+        d: tuple[float, float, float] | None,
+        k_min: float | None,
+    ) -> None:
+        """Writes one problem's data into the bindings (contacts of this layout's pattern)."""
+        n = self.n
+        if n:
+            # Column 2i of E is the wrench about c of a unit normal force at contact i, column
+            # 2i + 1 of a unit tangential force: Tc @ (the contacts' origin wrench blocks).
+            np.concatenate([c._W0 for c in contacts], axis=1, out=self.W)
+            Tc = self.Tc
+            Tc[2, 0] = cy
+            Tc[2, 1] = -cx
+            np.matmul(Tc, self.W, out=self.E2n)
+        if d is not None:
+            self.kcol[:] = (-d[0], -d[1], -d[2])
+        self.b[1] = self.mg = mg
+        if self.nv:
+            self.eq_eval.UpdateCoefficients(self.E, self.e)
+        if self.nk:
+            m = tuple([contacts[i]._fric[0] for i in self.stick_list])
+            if m != self.mu_stick:
+                self.A[self.fric_at] = -np.array(m + m)
+                self.fric_eval.UpdateCoefficients(self.A, self.fric_lb, self.fric_ub)
+                self.mu_stick = m
+        if self.ns:
+            m = tuple([contacts[i]._fric[0] * contacts[i]._fric[1] for i in self.slide_list])
+            if m != self.mu_slide:
+                self.S[self.slide_at] = m
+                self.slide_eval.UpdateCoefficients(self.S, self.b[3 : self.ns3])
+                self.mu_slide = m
+        if self.bounded and max_force != self.max_force:
+            cone_b = np.array([max_force, 0.0, 0.0])
+            for ev in self.cone_evals:
+                ev.UpdateCoefficients(_LORENTZ_A, cone_b)
+            self.max_force = max_force
+        if self.k_bounded and k_min != self.k_min:
+            self.k_eval.set_bounds([k_min], [np.inf])
+            self.k_min = k_min
+
+    def residuals(self, x: np.ndarray) -> tuple[float, float, float]:
+        """The ``(equilibrium, friction, bound)`` residuals of ``x`` for the current data."""
+        xl = x.tolist()
+        if not math.isfinite(sum(xl)):
+            return math.inf, math.inf, math.inf
+        v = (self.B @ x).tolist()
+        eq = max(abs(v[0]), abs(v[1] - self.mg), abs(v[2]))
+        ns3 = self.ns3
+        fric = max(0.0, max(v[ns3:])) if self.n else 0.0
+        if self.ns:
+            fric = max(fric, max(map(abs, v[3:ns3])))
+        bound = 0.0
+        if self.bounded:
+            top = max([math.hypot(xl[2 * i], xl[2 * i + 1]) for i in self.finger_list])
+            bound = max(top - self.max_force, 0.0)
+        if self.k_bounded:
+            bound = max(bound, self.k_min - xl[2 * self.n])
+        return eq, fric, bound
+
+    def finish(
+        self, result: MathematicalProgramResult, contacts: tuple[ForceContact, ...]
+    ) -> ForceSolution:
+        """The light :class:`ForceSolution` of ``result`` (a solve of :attr:`prog`)."""
+        details = result.get_solver_details()
+        status = details.status
+        x = result.get_x_val()
+        if result.is_success() or status == "AlmostSolved":
+            r = self.residuals(x)
+            ok = r[0] <= EQUILIBRIUM_TOL and r[1] <= CONE_TOL and r[2] <= CONE_TOL
+            kind: SolutionStatus = "feasible" if ok else "numerical_failure"
+            return ForceSolution(ok, kind, contacts, x, self.motion, r, status, details.solve_time)
+        kind = "infeasible" if status in _INFEASIBLE else "numerical_failure"
+        return ForceSolution(
+            False, kind, contacts, x, self.motion, _NAN3, status, details.solve_time
+        )
+
+    def solve(self, contacts: tuple[ForceContact, ...]) -> ForceSolution:
+        """Solves the program as its data stands (Drake's ``ClarabelSolver``)."""
+        if not self.nv:
+            # No contact and no k: only gravity, which nothing balances (Clarabel cannot take
+            # an empty program).
+            ok = not self.mg > 0.0
+            kind: SolutionStatus = "feasible" if ok else "infeasible"
+            status = "Solved" if ok else "PrimalInfeasible"
+            return ForceSolution(
+                ok, kind, contacts, _EMPTY, False, (self.mg, 0.0, 0.0), status, 0.0
+            )
+        return self.finish(_SOLVER.Solve(self.prog, None, None), contacts)

@@ -1,0 +1,124 @@
+"""The cached force solver of the robot-contact stage (paper IV-C, eqs. (1)-(3)).
+
+:class:`ForceFeasibilitySolver` is the fast path for the many small QPs of the robot-contact
+stage: one cached program per contact pattern, updated in place, and light results whose
+forces are decoded only when read.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from hierplan.programs.force_feasibility.contacts import ForceContact
+from hierplan.programs.force_feasibility.diagnosis import diagnose_infeasibility
+from hierplan.programs.force_feasibility.layout import UNSET, Layout, Pattern
+from hierplan.programs.force_feasibility.program import (
+    check_direction,
+    check_point,
+    check_scalars,
+    pattern_keys,
+    program_from_layout,
+)
+from hierplan.programs.force_feasibility.solution import ForceSolution
+
+
+class ForceFeasibilitySolver:
+    """Solves many small force programs fast by reusing one program per contact pattern.
+
+    The pattern is the sequence of (finger or not, sticking or sliding) over the contacts, plus
+    whether it is a motion program and whether fingers are bounded. A cached program has its
+    binding coefficients overwritten (one ``UpdateCoefficients`` per binding whose data
+    changed) before each solve with Drake's :class:`ClarabelSolver`; answers equal those of a
+    freshly built program. Results are light :class:`ForceSolution` objects (forces decoded
+    when read); the residual checks run only on answers the solver reports solved.
+
+    Attributes:
+        programs_solved: number of programs solved.
+        clarabel_time_s: sum of Clarabel's own solve times.
+        total_time_s: wall time spent in :meth:`stabilize` and :meth:`move`.
+        diagnose: whether infeasible answers get a diagnosed reason (a few extra solves each).
+    """
+
+    def __init__(self, diagnose: bool = False) -> None:
+        self.diagnose = diagnose
+        self.programs_solved = 0
+        self.clarabel_time_s = 0.0
+        self.total_time_s = 0.0
+        self._cache: dict[tuple, Layout] = {}
+        self._scalars: dict[tuple, float | None] = {}
+
+    @property
+    def cache_size(self) -> int:
+        return len(self._cache)
+
+    def reset_counters(self) -> None:
+        self.programs_solved = 0
+        self.clarabel_time_s = 0.0
+        self.total_time_s = 0.0
+
+    def stabilize(
+        self,
+        contacts: Sequence[ForceContact],
+        mass: float,
+        gravity: float,
+        p_WCm: np.ndarray,
+        max_force: float | None,
+    ) -> ForceSolution:
+        """As ``solve(build_stabilization_program(...))``, on a cached program."""
+        return self._run(contacts, mass, gravity, p_WCm, max_force, None, None)
+
+    def move(
+        self,
+        contacts: Sequence[ForceContact],
+        mass: float,
+        gravity: float,
+        p_WCm: np.ndarray,
+        max_force: float | None,
+        direction: np.ndarray,
+        k_min: float | None = None,
+    ) -> ForceSolution:
+        """As ``solve(build_motion_program(...))``, on a cached program."""
+        if direction is None:
+            raise ValueError("direction must be a non-zero [dx, dy, dtheta], got None")
+        return self._run(contacts, mass, gravity, p_WCm, max_force, direction, k_min)
+
+    def _layout(
+        self, keys: tuple, motion: bool, bounded: bool, contacts: Sequence[ForceContact]
+    ) -> Layout:
+        ck = (keys, motion, bounded)
+        L = self._cache.get(ck)
+        if L is None:
+            pattern = Pattern(keys, motion, bounded and any(fg for fg, _ in keys))
+            L = Layout(pattern, [x.name for x in contacts])
+            self._cache[ck] = L
+        return L
+
+    def _run(self, contacts, mass, gravity, p_WCm, max_force, direction, k_min) -> ForceSolution:
+        t0 = time.perf_counter()
+        keys = pattern_keys(contacts)
+        motion = direction is not None
+        memo = (mass, gravity, max_force, motion, k_min)
+        km = self._scalars.get(memo, UNSET)
+        if km is UNSET:
+            km = check_scalars(mass, gravity, max_force, motion, k_min)
+            if len(self._scalars) > 64:
+                self._scalars.clear()
+            self._scalars[memo] = km
+        cx, cy = check_point(p_WCm)
+        d = check_direction(direction) if motion else None
+        L = self._cache.get((keys, motion, max_force is not None))
+        if L is None:
+            L = self._layout(keys, motion, max_force is not None, contacts)
+        cs = tuple(contacts)
+        L.set_data(cs, mass * gravity, cx, cy, max_force, d, km)
+        sol = L.solve(cs)
+        self.programs_solved += 1
+        self.clarabel_time_s += sol.solve_time_s
+        if self.diagnose and sol.status == "infeasible":
+            h = program_from_layout(L, cs, mass, gravity, (cx, cy), max_force, d, km)
+            sol = sol.with_note(diagnose_infeasibility(h))
+        self.total_time_s += time.perf_counter() - t0
+        return sol

@@ -393,14 +393,17 @@ def test_penetration_depth_against_shapely():
 
 
 def test_validator_uses_none_of_the_planner_code():
-    tree = ast.parse((REPO / "hierplan" / "validate_plan.py").read_text())
     imported = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            imported |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom):
-            imported.add(node.module)
-    hierplan = {m for m in imported if m.startswith("hierplan")}
+    for path in sorted((REPO / "hierplan" / "validate_plan").glob("*.py")):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                imported |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                assert node.level == 0, f"{path.name}: relative import"
+                imported.add(node.module)
+    package = "hierplan.validate_plan"
+    hierplan = {m for m in imported if m.startswith("hierplan") and not m.startswith(package)}
     assert hierplan == {"hierplan.plan_file", "hierplan.scenario"}
     code = (
         "import sys, hierplan.validate_plan;"
@@ -453,14 +456,14 @@ def test_goal_angle_is_compared_modulo_a_full_turn():
 
 
 def test_cone_hull_of_a_vertex_vertex_contact():
-    from hierplan.validate_plan import _cone_excess
+    from hierplan.validate_plan.forces import cone_excess
 
     up, right = np.array([0.0, 1.0]), np.array([1.0, 0.0])
     # frictionless: the hull of the two normals is the first quadrant
-    assert _cone_excess(np.array([1.0, 1.0]), [up, right], 0.0) == 0.0
-    assert _cone_excess(np.array([-1.0, 1.0]), [up, right], 0.0) == pytest.approx(1.0)
-    assert _cone_excess(np.array([-1.0, -1.0]), [up, right], 0.0) == pytest.approx(math.sqrt(2))
+    assert cone_excess(np.array([1.0, 1.0]), [up, right], 0.0) == 0.0
+    assert cone_excess(np.array([-1.0, 1.0]), [up, right], 0.0) == pytest.approx(1.0)
+    assert cone_excess(np.array([-1.0, -1.0]), [up, right], 0.0) == pytest.approx(math.sqrt(2))
     # with mu = 0.5 one normal's cone reaches atan(0.5) beyond it
     f = np.array([-0.4, 1.0])
-    assert _cone_excess(f, [up], 0.5) == 0.0
-    assert _cone_excess(np.array([-0.6, 1.0]), [up], 0.5) > 0.0
+    assert cone_excess(f, [up], 0.5) == 0.0
+    assert cone_excess(np.array([-0.6, 1.0]), [up], 0.5) > 0.0

@@ -34,29 +34,26 @@ def describe(result) -> list[str]:  # noqa: ANN001 - a PlanResult
 
 def main(argv: list[str] | None = None) -> int:
     """Plans ``models/tumble.yaml``, writes the plan and validates it; returns the exit code."""
-    from hierplan.plan_cli import TerminalProgress, summary_table
-    from hierplan.plan_file import write_plan
-    from hierplan.planners import plan
-    from hierplan.problem import load_scenario
-    from hierplan.validate_plan import validate_plan
+    import hierplan
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--small", action="store_true", help="2 poses per state (faster)")
     p.add_argument("--out", type=Path, default=Path("out/tumble"), help="output directory")
     args = p.parse_args(argv)
 
-    scenario = load_scenario(REPO / "models" / "tumble.yaml")
-    progress = TerminalProgress(sys.stderr)
-    result = plan(scenario, poses_per_state=2 if args.small else None, progress=progress)
-    progress.close()
-    print(summary_table(result))
+    scenario = hierplan.load_scenario(REPO / "models" / "tumble.yaml")
+    with hierplan.TerminalProgress(sys.stderr) as progress:
+        result = hierplan.plan(
+            scenario, poses_per_state=2 if args.small else None, progress=progress
+        )
+    hierplan.print_summary(result)
     plan_file = result.to_plan_file()
-    path = write_plan(args.out / "plan.json", plan_file)
+    path = hierplan.write_plan(args.out / "plan.json", plan_file)
     print(f"wrote {path}")
     if not result:
         return 1
     print("\n".join(describe(result)))
-    report = validate_plan(scenario, plan_file)
+    report = hierplan.check(scenario, plan_file)
     print(f"independent check: {report.summary()}")
     for v in report.violations:
         print(f"  {v}")

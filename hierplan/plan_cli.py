@@ -125,124 +125,6 @@ def add_plan_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-class TerminalProgress:
-    """Shows stage progress on a stream: a line per finished stage run and, on a terminal, a
-    live bar of the time budget used while a stage runs."""
-
-    def __init__(self, stream=None, live: bool | None = None) -> None:  # noqa: ANN001
-        import threading
-
-        self.stream = stream or sys.stderr
-        self.live = self.stream.isatty() if live is None else live
-        self._lock = threading.Lock()
-        self._stop: threading.Event | None = None
-        self._thread: threading.Thread | None = None
-        self._label = ""
-        self._t0 = 0.0
-        self._base = 0.0
-        self._limit = 1.0
-
-    def __call__(self, event) -> None:  # noqa: ANN001 - a ProgressEvent
-        import time
-
-        if event.phase == "start":
-            self._stop_ticker()
-            self._label = f"{event.stage} #{event.attempt}: {event.message}"
-            self._t0 = time.perf_counter()
-            self._base = event.elapsed_s
-            self._limit = event.time_limit_s
-            if self.live:
-                self._start_ticker()
-            return
-        self._stop_ticker()
-        mark = "ok  " if event.ok else "fail"
-        line = f"{event.elapsed_s:8.2f} s  {event.stage:<14} #{event.attempt:<3} {mark} "
-        self._write(line + event.message + "\n")
-
-    def close(self) -> None:
-        self._stop_ticker()
-
-    def _write(self, text: str) -> None:
-        with self._lock:
-            if self.live:
-                self.stream.write("\r\x1b[K")
-            self.stream.write(text)
-            self.stream.flush()
-
-    def _bar(self) -> str:
-        import shutil
-        import time
-
-        elapsed = self._base + time.perf_counter() - self._t0
-        frac = min(1.0, elapsed / self._limit) if self._limit > 0 else 1.0
-        width = 20
-        filled = int(round(frac * width))
-        head = f"[{'#' * filled}{'.' * (width - filled)}] {elapsed:7.1f} s of {self._limit:g} s  "
-        cols = shutil.get_terminal_size((100, 20)).columns
-        return (head + self._label)[: max(10, cols - 1)]
-
-    def _start_ticker(self) -> None:
-        import threading
-
-        self._stop = threading.Event()
-
-        def tick(stop: threading.Event) -> None:
-            while not stop.wait(0.2):
-                with self._lock:
-                    self.stream.write("\r\x1b[K" + self._bar())
-                    self.stream.flush()
-
-        self._thread = threading.Thread(target=tick, args=(self._stop,), daemon=True)
-        self._thread.start()
-
-    def _stop_ticker(self) -> None:
-        if self._stop is not None:
-            self._stop.set()
-            if self._thread is not None:
-                self._thread.join()
-            self._stop = self._thread = None
-            with self._lock:
-                self.stream.write("\r\x1b[K")
-                self.stream.flush()
-
-
-def summary_table(result) -> str:  # noqa: ANN001 - a PlanResult
-    """The per-stage table printed by ``hierplan plan``."""
-    s = result.stats
-    p = result.params
-    lines = [
-        f"{result.scenario.name}: {result.status.value} ({p.planner}, {p.poses_per_state} poses "
-        f"per state, surface discretization {p.surface_discretization}, seed {p.random_seed})",
-        f"{'stage':<15}{'nodes':>9}{'path nodes':>12}{'programs':>10}{'attempts':>10}"
-        f"{'time (s)':>10}",
-    ]
-    for name in ("object_contact", "object_pose", "robot_contact"):
-        st = s.stage(name)
-        programs = "" if st.programs_solved is None else str(st.programs_solved)
-        attempts = st.extra.get("attempts", "")
-        lines.append(
-            f"{name:<15}{st.nodes:>9}{st.path_nodes:>12}{programs:>10}{attempts!s:>10}"
-            f"{st.time_s:>10.2f}"
-        )
-    combined = s.extra.get("combined")
-    if combined:
-        lines.append(
-            f"{'combined':<15}{combined['nodes']:>9}{combined['path_nodes']:>12}"
-            f"{combined.get('programs_solved', '')!s:>10}{'':>10}{combined['time_s']:>10.2f}"
-        )
-    lines.append(f"{'total':<15}{'':>9}{'':>12}{'':>10}{'':>10}{s.total_time_s:>10.2f}")
-    lines.append(f"backtracks: {s.backtracks}")
-    if result:
-        steps = result.robot_contact.steps
-        kinds = {k: sum(st.kind == k for st in steps) for k in ("transit", "transfer")}
-        lines.append(
-            f"plan: {len(steps)} steps ({kinds['transit']} transits, {kinds['transfer']} transfers)"
-        )
-    else:
-        lines.append(f"no plan: {result.failure.stage}: {result.failure.reason}")
-    return "\n".join(lines)
-
-
 def run_plan(args: argparse.Namespace) -> int:
     """``hierplan plan SCENARIO --out DIR``: plans and writes ``DIR/plan.json`` (with
     ``--simulate``, then executes it: see :func:`hierplan.execution.run.simulate_to_dir`)."""
@@ -251,6 +133,7 @@ def run_plan(args: argparse.Namespace) -> int:
     from hierplan.plan_file import write_plan
     from hierplan.planners import Backtracking, plan
     from hierplan.problem import load_scenario
+    from hierplan.terminal import TerminalProgress, print_summary
 
     scenario = load_scenario(args.scenario)
     backtracking = Backtracking()
@@ -273,7 +156,7 @@ def run_plan(args: argparse.Namespace) -> int:
             progress.close()
     plan_file = result.to_plan_file()
     path = write_plan(args.out / "plan.json", plan_file)
-    print(summary_table(result))
+    print_summary(result, sys.stdout)
     print(f"wrote {path}")
     if not result:
         return EXIT_FAILURE

@@ -16,10 +16,10 @@ import pytest
 from plan_builders import BOX_PUSH
 
 from hierplan.cli import main
-from hierplan.plan_cli import TerminalProgress
 from hierplan.plan_file import read_plan, strip_timings
 from hierplan.planners import ProgressEvent, plan
 from hierplan.problem import load_scenario
+from hierplan.terminal import TerminalProgress
 from hierplan.validate_plan import validate_plan
 
 REPO = Path(__file__).resolve().parents[1]

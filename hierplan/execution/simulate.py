@@ -10,7 +10,8 @@ fails to converge the run stops there and is unsuccessful, with the solver's mes
 (an outcome, not an exception). The result also reports whether the object
 passed through the planned contact-state sequence: the states detected on the simulated poses
 (:func:`hierplan.contact_detection.detect_contact_state` with ``state_tolerance``, default
-3 mm, larger than the planner's because simulated contacts are compliant and the object rocks slightly)
+3 mm, larger than the planner's because simulated contacts are compliant and the object rocks
+slightly)
 merged into a sequence of distinct states, must contain the planned sequence in order (other
 states may come between, as when a corner lifts on its way from one face to another).
 """

@@ -34,9 +34,9 @@ from hierplan.motion import Motion, rotation_about, translation
 from hierplan.plan_file import Plan
 from hierplan.planners.robot_contact import (
     FINGER_RADIUS,
+    Budget,
+    Context,
     RobotContactStatus,
-    _Budget,
-    _Context,
     accessible_points,
     fewest_steps_path,
     finger_support,
@@ -433,9 +433,9 @@ def test_answers_shared_by_translated_poses_change_nothing(which, request, monke
     poses, motions = push_path(sc) if which == "tumble" else shelf_path(sc)
     assert len({p.state for p in poses}) == (1 if which == "tumble" else 4)
     shared = plan_robot_contacts(sc, poses, motions, surface_discretization=20)
-    monkeypatch.setattr(_Context, "stable_memo", lambda self, pd: {})
+    monkeypatch.setattr(Context, "stable_memo", lambda self, pd: {})
     monkeypatch.setattr(
-        _Context, "transfer_memo", lambda self, tr, pd: None if tr.env is None else {}
+        Context, "transfer_memo", lambda self, tr, pd: None if tr.env is None else {}
     )
     alone = plan_robot_contacts(sc, poses, motions, surface_discretization=20)
     assert shared and alone
@@ -713,7 +713,7 @@ def test_refuted_finger_sets_are_infeasible(which, request):
     poses, _ = tumble_path(sc, 4) if which == "tumble" else shelf_path(sc)
     pts = robot_contact_points(sc.object.polygon, 12)
     refuted = infeasible = 0
-    ctx = _Context(sc, pts, FINGER_RADIUS, None, _Budget(None))
+    ctx = Context(sc, pts, FINGER_RADIUS, None, Budget(None))
     for pn in poses:
         X = np.asarray(pn.pose)
         env = environment_force_contacts(sc, X, pn.state)

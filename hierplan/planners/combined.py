@@ -121,7 +121,7 @@ def build_combined_graph(
     n_c = surface_discretization or scenario.planner.surface_discretization
     points = rcm.robot_contact_points(scenario.object.polygon, n_c)
     limit = scenario.planner.time_limit_s if time_limit_s is None else time_limit_s
-    ctx = rcm._Context(scenario, points, rcm.FINGER_RADIUS, solver, rcm._Budget(limit))
+    ctx = rcm.Context(scenario, points, rcm.FINGER_RADIUS, solver, rcm.Budget(limit))
     n = scenario.robot.fingers
     G = nx.DiGraph()
     opg = op.graph
@@ -140,7 +140,7 @@ def build_combined_graph(
         pd = ctx.pose_data(j, X, state)
         ctx.classify(pd, n)
         pds.append(pd)
-        rcm._add_pose_nodes(G, pd, n, counts)
+        rcm.add_pose_nodes(G, pd, n, counts)
         return j
 
     timed_out = False
@@ -161,16 +161,16 @@ def build_combined_graph(
             js = [pose(key, pn.pose, pn.state) for key, pn in zip(keys, nodes, strict=True)]
             for k, m in enumerate(ms):
                 a, b = pds[js[k]], pds[js[k + 1]]
-                tr = rcm._transfer_setup(ctx, motions, a, m)
+                tr = rcm.transfer_setup(ctx, motions, a, m)
                 motions += 1
-                rcm._add_transfer_edges(ctx, G, tr, a, b, n, counts)
-    except rcm._TimeoutError:
+                rcm.add_transfer_edges(ctx, G, tr, a, b, n, counts)
+    except rcm.BudgetExpiredError:
         timed_out = True
     path: list[Any] = []
     opg_path: list[Any] = []
     if not timed_out and start is not None and goal is not None:
         none = (None,) * n
-        found = rcm.fewest_steps_path(G, (start, none), (goal, none), rcm._finger_count)
+        found = rcm.fewest_steps_path(G, (start, none), (goal, none), rcm.finger_count)
         if found is not None:
             path = found
             for j, _ in found:

@@ -1,0 +1,370 @@
+"""Force feasibility of finger sets: stabilisability of nodes, transfer tests (IV-C, eqs. 1-3).
+
+An RCS is stabilisable when its force feasibility problem has a solution; a transfer is a legal
+edge when the contacts can produce the motion's wrench. This file holds what the planner knows
+per pose (:class:`PoseData`), the shared context and its budget (:class:`Context`,
+:class:`Budget`), the key under which answers are shared (:func:`force_key`), and the transfer
+tests of one motion (:class:`Transfer`, :func:`transfer_setup`, :func:`transfer_feasible`).
+
+Stabilisability
+    The stabilisation QP (eqs. 1-2) with the fingers and the environment contacts of the state is
+    feasible with finger forces ``<= max_force``. Feasibility is monotone: a finger with zero force
+    keeps any equilibrium, so a finger set is stabilisable without a solve when one of its subsets
+    with one finger fewer is. Conversely a set is infeasible without a solve when a linear
+    bound refutes it (:class:`~hierplan.planners.robot_contact.bounds.Bound`). Sets are solved
+    once, unordered (fingers are identical). Eqs. (1)-(3) do not change when the object, its
+    contacts and the fingers are translated together, so poses with the same :func:`force_key`
+    (angle, environment contacts relative to the centre of mass, modes, motion direction) share
+    every answer: a box carried without turning, or slid along a surface, is solved once for all
+    its poses.
+
+Transfer tests
+    A transfer ``(j, C) -> (j + 1, C)`` needs the motion-wrench program (eq. 3) at ``p_j`` to be
+    feasible, environment contacts taking their modes from the motion (breaking ones
+    dropped, sliding ones with the friction equality opposing the slip; with the object-pose
+    stage's modes in ``motion.extra``, a ``making`` point, apart within the tolerance and
+    approaching, is dropped too); a motion that would make an environment contact penetrate has
+    no transfers. *Prehensile* transfers (motions that start in
+    the free state, when ``planner.prehensile`` is set) need instead a grasp that holds the object
+    against gravity by itself: the fingers-only stabilisation QP at ``p_j`` is feasible and the
+    finger contacts are in force closure
+    (:func:`~hierplan.planners.robot_contact.closure.is_force_closure`). A motion typed
+    ``prehensile`` that starts in a contact state is tested as a pushed translation when it keeps
+    the angle (else it has no transfers).
+    Both transfer tests are monotone in the finger set, as above.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from hierplan.contacts import ContactState
+from hierplan.geometry import Pose, rotate_vectors, transform_points
+from hierplan.motion import Motion
+from hierplan.planners.robot_contact.accessibility import accessible_points
+from hierplan.planners.robot_contact.bounds import (
+    CERTIFICATE_MARGIN,
+    Bound,
+    finger_support,
+    polar_directions,
+    wrench_generators,
+)
+from hierplan.planners.robot_contact.closure import is_force_closure
+from hierplan.planners.robot_contact.discretization import FingerSet, RobotContactPoint
+from hierplan.programs.force_feasibility import (
+    K_MIN_FRACTION,
+    ForceContact,
+    ForceFeasibilitySolver,
+    ForceSolution,
+    environment_force_contacts,
+    finger_contact,
+)
+
+if TYPE_CHECKING:
+    from hierplan.scenario import Scenario
+
+
+@dataclass(eq=False)
+class PoseData:
+    """Everything the planner knows about one pose of the path."""
+
+    index: int
+    X: np.ndarray
+    state: ContactState
+    env: list[ForceContact]
+    p_W: np.ndarray
+    n_in_W: np.ndarray
+    accessible: np.ndarray
+    fingers: dict[int, ForceContact]
+    bound: Bound | None = None
+    stable: dict[FingerSet, bool] = field(default_factory=dict)
+    solutions: dict[FingerSet, ForceSolution] = field(default_factory=dict)
+
+    @property
+    def accessible_indices(self) -> list[int]:
+        return [int(i) for i in np.flatnonzero(self.accessible)]
+
+
+class Budget:
+    """Wall-clock deadline, checked cheaply."""
+
+    def __init__(self, time_limit_s: float | None) -> None:
+        self.deadline = None if time_limit_s is None else time.perf_counter() + time_limit_s
+
+    def expired(self) -> bool:
+        return self.deadline is not None and time.perf_counter() > self.deadline
+
+
+class BudgetExpiredError(Exception):
+    """Raised inside the planner when the budget runs out; turned into a TIMEOUT result."""
+
+
+class Context:
+    """The scenario data, the solver and the counters shared by the planner's passes."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        points: tuple[RobotContactPoint, ...],
+        finger_radius: float,
+        solver: ForceFeasibilitySolver,
+        budget: Budget,
+    ) -> None:
+        self.scenario = scenario
+        self.points = points
+        self.finger_radius = finger_radius
+        self.solver = solver
+        self.budget = budget
+        self.mass = scenario.object.mass
+        self.gravity = scenario.gravity
+        self.max_force = scenario.robot.max_force
+        self.mu_finger = scenario.robot.friction
+        self.inferred = 0
+        self.refuted = 0
+        self.numerical_failures = 0
+        self.radius = scenario.object.polygon.radius
+        self._p_O = np.array([p.p_O for p in points]).reshape(-1, 2)
+        self._n_O = np.array([p.n_O for p in points]).reshape(-1, 2)
+        self._fc: dict[FingerSet, bool] = {}
+        self._stable_memo: dict[tuple, dict[FingerSet, bool]] = {}
+        self._transfer_memo: dict[tuple, dict[FingerSet, bool]] = {}
+        self.reused = 0
+
+    def stable_memo(self, pd: PoseData) -> dict[FingerSet, bool]:
+        """The stabilisability answers shared by every pose with the same :func:`force_key`."""
+        return self._stable_memo.setdefault(force_key(pd.X, pd.env), {})
+
+    def transfer_memo(self, tr: Transfer, pd: PoseData) -> dict[FingerSet, bool] | None:
+        """The transfer answers shared by every motion with the same :func:`force_key` (start
+        pose, environment contacts with their modes, motion direction); ``None`` when the
+        motion has no transfers."""
+        if tr.env is None:
+            return None
+        extra = ("grasp",) if tr.prehensile else tuple(_round(tr.motion.direction))
+        contacts = [] if tr.prehensile else tr.env
+        return self._transfer_memo.setdefault(force_key(pd.X, contacts, extra), {})
+
+    def pose_data(self, index: int, X_WO: Pose, state: ContactState) -> PoseData:
+        X = np.asarray(X_WO, dtype=float)
+        acc = accessible_points(self.scenario, X, state, self.points, self.finger_radius)
+        p_W = transform_points(X, self._p_O)
+        n_in_W = -rotate_vectors(X[2], self._n_O)
+        fingers = {
+            int(i): finger_contact(f"c{i}", p_W[i], n_in_W[i], self.mu_finger)
+            for i in np.flatnonzero(acc)
+        }
+        env = environment_force_contacts(self.scenario, X, state)
+        pd = PoseData(index, X, state, env, p_W, n_in_W, acc, fingers)
+        pd.bound = self.bound(pd, env, None)
+        return pd
+
+    def bound(
+        self, pd: PoseData, env: Sequence[ForceContact], direction: np.ndarray | None
+    ) -> Bound:
+        """The support-function bounds of :class:`Bound` at pose ``pd`` for ``env``."""
+        R, mg = self.radius, self.mass * self.gravity
+        lam = polar_directions(wrench_generators(env, pd.X[:2], R))
+        rhs = lam[:, 1] * mg  # -lam . w_g with w_g = (0, -m g, 0)
+        if direction is not None:
+            d = np.array([direction[0], direction[1], direction[2] / R])
+            along = lam @ d
+            keep = along >= 0.0
+            lam, rhs = lam[keep], rhs[keep] + K_MIN_FRACTION * mg * along[keep]
+        h = finger_support(lam, pd.p_W, pd.n_in_W, self.mu_finger, self.max_force, pd.X[:2], R)
+        return Bound(h, rhs - CERTIFICATE_MARGIN * max(1.0, mg))
+
+    def count(self, sol: ForceSolution) -> bool:
+        if sol.status == "numerical_failure":
+            self.numerical_failures += 1
+        if self.budget.expired():
+            raise BudgetExpiredError
+        return sol.feasible
+
+    def stabilize(self, pd: PoseData, fs: FingerSet, with_env: bool = True) -> ForceSolution:
+        contacts = (pd.env if with_env else []) + [pd.fingers[i] for i in fs]
+        return self.solver.stabilize(contacts, self.mass, self.gravity, pd.X[:2], self.max_force)
+
+    def classify(self, pd: PoseData, n: int) -> None:
+        """Fills ``pd.stable`` for every accessible finger set of size ``<= n`` (bottom-up)."""
+        idx = pd.accessible_indices
+        memo = self.stable_memo(pd)
+        for size in range(0, n + 1):
+            for fs in itertools.combinations(idx, size):
+                known = memo.get(fs)
+                if known is not None:
+                    pd.stable[fs] = known
+                    self.reused += 1
+                    continue
+                if any(pd.stable[fs[:i] + fs[i + 1 :]] for i in range(size)):
+                    pd.stable[fs] = True
+                    self.inferred += 1
+                    continue
+                if pd.bound.refutes(fs):
+                    pd.stable[fs] = False
+                    self.refuted += 1
+                    continue
+                sol = self.stabilize(pd, fs)
+                pd.solutions[fs] = sol
+                pd.stable[fs] = memo[fs] = self.count(sol)
+
+    def force_closure(self, fs: FingerSet) -> bool:
+        if fs not in self._fc:
+            self._fc[fs] = len(fs) > 0 and is_force_closure(
+                self._p_O[list(fs)],
+                -self._n_O[list(fs)],
+                self.mu_finger,
+                self.scenario.object.polygon.radius,
+            )
+        return self._fc[fs]
+
+
+def _round(v: Iterable[float]) -> tuple[float, ...]:
+    return tuple(round(float(x), 9) + 0.0 for x in v)
+
+
+def force_key(X_WO: Pose, env: Sequence[ForceContact], extra: tuple = ()) -> tuple:
+    """What the force programs of finger sets at ``X_WO`` with environment contacts ``env``
+    depend on, up to 1e-9: the angle (finger points and normals turn with it), each
+    environment contact's point relative to the centre of mass, normal, friction, mode and slip
+    direction, and ``extra`` (the motion's direction). Eqs. (1)-(3) balance forces and torques
+    about the centre of mass, so they do not change when the whole arrangement is translated:
+    poses with equal keys (a grasped box carried without turning, a box slid along a surface)
+    have the same answer for every finger set, and one solve serves them all.
+
+    >>> a = force_key([0.0, 0.0, 0.1], [])
+    >>> a == force_key([0.3, -0.2, 0.1 + 2 * math.pi], []) and a != force_key([0, 0, 0.2], [])
+    True
+    """
+    X = np.asarray(X_WO, dtype=float)
+    th = round(math.remainder(float(X[2]), 2.0 * math.pi), 9) + 0.0
+    cs = tuple(
+        (
+            c.name,
+            c.kind,
+            c.mode,
+            c.mu,
+            _round(c.p_W - X[:2]),
+            _round(c.n_W),
+            None if c.slide_dir_W is None else _round(c.slide_dir_W),
+        )
+        for c in env
+    )
+    return (th, cs, extra)
+
+
+# -------------------------------------------------------------------------------- transfers
+
+
+@dataclass(eq=False)
+class Transfer:
+    """The transfer tests of one motion of the path (pose ``j`` to ``j + 1``)."""
+
+    index: int
+    motion: Motion
+    prehensile: bool
+    env: list[ForceContact] | None
+    reason: str
+    bound: Bound | None = None
+    feasible: dict[FingerSet, bool] = field(default_factory=dict)
+    solutions: dict[FingerSet, ForceSolution] = field(default_factory=dict)
+    memo: dict[FingerSet, bool] | None = None
+
+    @property
+    def report_type(self) -> str:
+        return "prehensile" if self.prehensile else self.motion.type
+
+
+def transfer_setup(ctx: Context, j: int, pd: PoseData, motion: Motion) -> Transfer:
+    """How the transfers of ``motion`` (pose ``j`` to ``j + 1``) are tested.
+
+    Prehensile when the motion starts in the free state and the scenario allows grasps
+    (whatever the motion's type; it may end touching, e.g. placing the object); a
+    ``prehensile`` motion that starts in a contact state is a pushed translation if it keeps the
+    angle, else no transfer can realise it.
+    """
+    free = not pd.state
+    allowed = ctx.scenario.planner.prehensile
+    if free and allowed:
+        return Transfer(j, motion, True, [], "")
+    if motion.type == "prehensile":
+        if free:
+            return Transfer(j, motion, True, None, "prehensile moves are disabled by the scenario")
+        if motion.dtheta != 0.0:
+            return Transfer(
+                j,
+                motion,
+                False,
+                None,
+                "a grasped move must start in the free state, and this one turns the object "
+                "while touching the environment",
+            )
+        motion = Motion("translation", motion.X_start, motion.X_end)
+    env, why = _motion_environment(ctx.scenario, pd, motion)
+    if env is None:
+        return Transfer(j, motion, False, None, f"the motion is not realisable: {why}")
+    return Transfer(j, motion, False, env, "")
+
+
+def _motion_environment(
+    scenario: Scenario, pd: PoseData, motion: Motion
+) -> tuple[list[ForceContact] | None, str]:
+    """The environment contacts that carry force during ``motion``, with their modes.
+
+    :func:`~hierplan.programs.force_feasibility.environment_force_contacts` with the
+    object-pose stage's modes when the motion carries them (``motion.extra``): ``breaking`` and
+    ``making`` points carry no force; otherwise each mode comes from
+    :meth:`Motion.contact_mode`. A penetrating point (stored so, or without a stored mode and
+    moving into its obstacle) makes the motion unrealisable: ``(None, reason)``.
+    """
+    try:
+        return environment_force_contacts(scenario, pd.X, pd.state, motion), ""
+    except ValueError as exc:
+        return None, str(exc)
+
+
+def transfer_solve(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -> ForceSolution:
+    if tr.prehensile:
+        return ctx.stabilize(pd, fs, with_env=False)
+    contacts = tr.env + [pd.fingers[i] for i in fs]
+    return ctx.solver.move(
+        contacts, ctx.mass, ctx.gravity, pd.X[:2], ctx.max_force, tr.motion.direction
+    )
+
+
+def transfer_feasible(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -> bool:
+    """Transfer test of ``fs`` (monotone: inferred from a known-feasible subset when possible)."""
+    if tr.env is None:
+        return False
+    if fs in tr.feasible:
+        return tr.feasible[fs]
+    if tr.memo is None:
+        tr.memo = ctx.transfer_memo(tr, pd)
+    known = tr.memo.get(fs)
+    if known is not None:
+        ctx.reused += 1
+        tr.feasible[fs] = known
+        return known
+    if any(tr.feasible.get(fs[:i] + fs[i + 1 :], False) for i in range(len(fs))):
+        ctx.inferred += 1
+        tr.feasible[fs] = True
+        return True
+    if tr.prehensile and not ctx.force_closure(fs):
+        tr.feasible[fs] = False
+        return False
+    if tr.bound is None:
+        tr.bound = ctx.bound(pd, tr.env, None if tr.prehensile else tr.motion.direction)
+    if tr.bound.refutes(fs):
+        ctx.refuted += 1
+        tr.feasible[fs] = False
+        return False
+    sol = transfer_solve(ctx, tr, pd, fs)
+    tr.solutions[fs] = sol
+    tr.feasible[fs] = tr.memo[fs] = ctx.count(sol)
+    return tr.feasible[fs]

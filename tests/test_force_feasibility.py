@@ -21,7 +21,7 @@ from scipy.optimize import linprog
 from hierplan.contacts import detect_contact_state, environment_contact_points
 from hierplan.geometry import transform_points
 from hierplan.motion import rotation_about, translation
-from hierplan.planners.object_pose import _contact_modes
+from hierplan.planners.object_pose.extraction import contact_modes
 from hierplan.programs.force_feasibility import (
     CONE_TOL,
     EQUILIBRIUM_TOL,
@@ -408,7 +408,7 @@ def test_translation_contacts_slide_with_velocity(tumble):
 
 def _tag(scenario, motion, state):
     """Stores the object-pose stage's contact modes on ``motion``, as its path extraction does."""
-    cps, modes = _contact_modes(scenario, motion, state)
+    cps, modes = contact_modes(scenario, motion, state)
     motion.extra.update(contact_points=cps, modes=modes, state_start=state)
     return modes
 

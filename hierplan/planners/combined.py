@@ -154,7 +154,7 @@ def build_combined_graph(
             elif node.kind == "goal":
                 goal = j
         for u, v in opg.edges:
-            nodes, ms = opm._extract(scenario, opg, [u, v])
+            nodes, ms = opm.extract_path(scenario, opg, [u, v])
             keys = [("node", u)]
             keys += [("waypoint", u, v, k) for k in range(1, len(nodes) - 1)]
             keys.append(("node", v))
@@ -216,7 +216,7 @@ def plan_combined(
         and time (OPG construction included), the figures of the paper's Table II.
     """
     from hierplan.planners.object_contact import OCGStatus
-    from hierplan.planners.object_pose import OPGStatus, _extract
+    from hierplan.planners.object_pose import OPGStatus, extract_path
     from hierplan.planners.robot_contact import plan_robot_contacts
     from hierplan.programs.force_feasibility import ForceFeasibilitySolver
     from hierplan.programs.geometric_validity import ValidityChecker
@@ -313,7 +313,7 @@ def plan_combined(
                 run.backtracks += 1
                 continue
             # --------------------------------------------- steps along the path found
-            path_nodes, motions = _extract(scenario, op.graph, cg.opg_path)
+            path_nodes, motions = extract_path(scenario, op.graph, cg.opg_path)
             run.start("robot_contact", f"forces along the {len(path_nodes)} poses found")
             rc = plan_robot_contacts(
                 scenario,

@@ -50,8 +50,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hierplan.contacts import ContactState
 from hierplan.contact_detection import detect_contact_state, environment_contact_points
+from hierplan.contacts import ContactState
 from hierplan.execution.controller.kinematics import point_velocity_at
 from hierplan.execution.controller.params import ControllerParams
 from hierplan.execution.controller.state import ExecutorState

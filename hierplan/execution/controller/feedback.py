@@ -80,9 +80,9 @@ def environment_contacts(
 ) -> list[WrenchContact]:
     """The environment's point contacts on the object at ``X``, with their modes.
 
-    The features within ``tol`` (:func:`~hierplan.contact_detection.detect_contact_state`) give the
-    points (:func:`~hierplan.contact_detection.environment_contact_points`). A point's mode comes from
-    the velocity ``v`` the planned ``motion`` gives it at ``X`` (per unit progress,
+    The features within ``tol`` (:func:`~hierplan.contact_detection.detect_contact_state`) give
+    the points (:func:`~hierplan.contact_detection.environment_contact_points`). A point's mode
+    comes from the velocity ``v`` the planned ``motion`` gives it at ``X`` (per unit progress,
     :func:`point_velocity_at`) against its normal ``n``: sticking when ``|v| <= 0.05 travel``
     (a pivot) or ``v . n < -|v| / 2`` (the motion pushes into it), dropped when
     ``v . n > |v| / 2`` (it opens), else sliding against ``v``. Without a motion, or with

@@ -32,11 +32,10 @@ from hierplan.viz.keyframes import (
     SUPPORT_COLOR,
     keyframes_figure,
     plan_keyframes_to_draw,
-    planned_reference,
     select_keyframes,
     state_runs,
-    trajectory_figure,
 )
+from hierplan.viz.trajectory import planned_reference, trajectory_figure
 
 HANDMADE = {
     "push": (push_scenario, push_plan),

@@ -130,7 +130,7 @@ def simulate_to_dir(
         files["execution.html"] = record_execution(scenario, result, Path(out) / "execution.html")
         files["plan.html"] = record_plan(scenario, plan, Path(out) / "plan.html", controller_params)
     if figures:
-        from hierplan.viz.keyframes import write_figures
+        from hierplan.viz.trajectory import write_figures
 
         files.update(write_figures(scenario, plan, result, out, params=controller_params))
     return SimulationOutputs(result, files)

@@ -1,11 +1,9 @@
-"""Geometric validity of object-contact states (paper IV-A).
+"""The geometric-validity program of a multi-PC contact state (paper IV-A).
 
-A contact state ``S`` is geometrically valid iff some collision-free pose of the object realises
-exactly its principal contacts within the contact tolerance. Single-PC states are shown valid by
-sampling poses that satisfy the PC (:func:`sample_pc_pose`); multi-PC states by the nonlinear
-program of :func:`build_geometric_validity_program`, solved with IPOPT from a few starting points
-``p0`` (the average of one satisfying pose per PC, as in the paper). Whatever a solver returns is
-checked again with the collision core and contact detection (:func:`realizes`) before it counts.
+Multi-PC states are shown valid by the nonlinear program of
+:func:`build_geometric_validity_program`: the pose nearest ``p0`` that satisfies every PC of the
+state. It is built and returned as an inspectable :class:`GeometricValidityProgram` (nothing is
+solved on construction); :mod:`~hierplan.programs.geometric_validity.ipopt` solves it.
 
 Non-penetration uses one separating line per obstacle, ``n(phi) . p = c`` with the object on the
 side ``n . p >= c`` and the obstacle on ``n . q <= c``; a PC pins that line to its features. Keeping
@@ -23,171 +21,16 @@ import numpy as np
 from pydrake.solvers import (
     Binding,
     Constraint,
-    IpoptSolver,
     MathematicalProgram,
     MathematicalProgramResult,
     QuadraticCost,
-    SolverOptions,
 )
 from pydrake.symbolic import cos, sin
 
-from hierplan.collision import PENETRATION_TOLERANCE, CollisionWorld
-from hierplan.contact_detection import detect_contact_state
-from hierplan.contacts import FREE, ContactState, PrincipalContact, is_normalized, state_key
-from hierplan.geometry import Pose, rotate_vectors, wrap_angle
+from hierplan.contacts import ContactState, PrincipalContact, is_normalized, state_key
+from hierplan.geometry import Pose, wrap_angle
+from hierplan.programs.geometric_validity.realization import margin, vector_angle
 from hierplan.scenario import Scenario
-
-IPOPT_MAX_ITER = 200
-"""IPOPT iteration cap: a hopeless start costs ~0.1 s instead of seconds (engineering notes)."""
-
-MARGIN_FACTOR = 2.0
-"""The margin ``m`` is this many contact tolerances."""
-
-
-def _margin(scenario: Scenario) -> float:
-    return MARGIN_FACTOR * scenario.planner.contact_tolerance
-
-
-def realizes(
-    scenario: Scenario,
-    world: CollisionWorld,
-    state: ContactState,
-    X_WO: Pose,
-    penetration_tol: float = PENETRATION_TOLERANCE,
-) -> bool:
-    """Independent check: at ``X_WO`` nothing is penetrated and exactly ``state`` touches."""
-    if not np.all(np.isfinite(X_WO)):
-        return False
-    if world.penetration_depth(X_WO) > penetration_tol:
-        return False
-    return detect_contact_state(scenario, X_WO) == state
-
-
-# ------------------------------------------------------------------------------- sampling
-
-
-def _angle(v: np.ndarray) -> float:
-    return math.atan2(float(v[1]), float(v[0]))
-
-
-def _window(centres: list[float], slack: float) -> tuple[float, float]:
-    """The angles within ``pi/2 - slack`` of every angle in ``centres`` (an interval, maybe empty).
-
-    >>> lo, hi = _window([0.0, math.pi / 2], 0.0)
-    >>> round(lo, 6), round(hi, 6)
-    (0.0, 1.570796)
-    """
-    c0 = centres[0]
-    cs = [c0 + float(wrap_angle(c - c0)) for c in centres]
-    return max(cs) - math.pi / 2 + slack, min(cs) + math.pi / 2 - slack
-
-
-def sample_pc_pose(
-    scenario: Scenario, pc: PrincipalContact, rng: np.random.Generator
-) -> Pose | None:
-    """A random pose that satisfies the single PC ``pc`` locally (not yet collision-checked).
-
-    * vertex-edge ``(v_i, e_j)``: ``v_i`` at a uniform point of ``e_j`` away from its ends, with
-      ``theta`` uniform over the angles that keep both edges at ``v_i`` outside ``e_j``'s line;
-    * edge-vertex ``(e_i, v_j)``: ``v_j`` at a uniform point of ``e_i``, ``theta`` uniform over
-      the angles that keep the obstacle's edges at ``v_j`` outside ``e_i``'s line;
-    * edge-edge: ``theta`` puts ``e_i`` against ``e_j``; the overlap is uniform;
-    * vertex-vertex: the vertices coincide; ``theta`` uniform (the caller rejects overlaps).
-
-    Returns ``None`` when the PC admits no pose (e.g. an edge shorter than twice the margin).
-    """
-    poly = scenario.object.polygon
-    obs = scenario.obstacle(pc.obstacle).polygon
-    m = _margin(scenario)
-    if pc.kind == "vertex-edge":
-        i, j = pc.object.index, pc.fixed.index
-        a = obs.vertices[j]
-        L = float(obs.edge_lengths[j])
-        if L <= 2 * m:
-            return None
-        u = obs.edge_vectors[j] / L
-        n = obs.normals[j]
-        prev, nxt = poly.vertices[(i - 1) % poly.n], poly.vertices[(i + 1) % poly.n]
-        v = poly.vertices[i]
-        dirs = [nxt - v, prev - v]
-        slack = max(math.asin(min(1.0, m / float(np.hypot(*d)))) for d in dirs)
-        # R(theta) d . n > 0 for both edge directions d at v_i.
-        lo, hi = _window([_angle(n) - _angle(d) for d in dirs], slack)
-        if hi <= lo:
-            return None
-        theta = rng.uniform(lo, hi)
-        p = a + rng.uniform(m, L - m) * u
-        xy = p - rotate_vectors(theta, v)
-        return np.array([xy[0], xy[1], float(wrap_angle(theta))])
-    if pc.kind == "edge-vertex":
-        i, j = pc.object.index, pc.fixed.index
-        Li = float(poly.edge_lengths[i])
-        if Li <= 2 * m:
-            return None
-        q = obs.vertices[j]
-        qd = [obs.vertices[(j + 1) % obs.n] - q, obs.vertices[(j - 1) % obs.n] - q]
-        # Obstacle edge directions d at v_j must satisfy R(theta) n_iO . d > 0.
-        psi = _angle(poly.normals[i])
-        slack = max(math.asin(min(1.0, m / float(np.hypot(*d)))) for d in qd)
-        lo, hi = _window([_angle(d) - psi for d in qd], slack)
-        if hi <= lo:
-            return None
-        theta = rng.uniform(lo, hi)
-        s = rng.uniform(m, Li - m)
-        p_O = poly.vertices[i] + s * poly.edge_vectors[i] / Li
-        xy = q - rotate_vectors(theta, p_O)
-        return np.array([xy[0], xy[1], float(wrap_angle(theta))])
-    if pc.kind == "edge-edge":
-        i, j = pc.object.index, pc.fixed.index
-        Li, Lj = float(poly.edge_lengths[i]), float(obs.edge_lengths[j])
-        if Li <= m or Lj <= 2 * m:
-            return None
-        theta = _angle(-obs.normals[j]) - _angle(poly.normals[i])
-        u = obs.edge_vectors[j] / Lj
-        t_far = rng.uniform(m, Lj + Li - m)  # parameter of the object's v_i along e_j
-        p = obs.vertices[j] + t_far * u
-        xy = p - rotate_vectors(theta, poly.vertices[i])
-        return np.array([xy[0], xy[1], float(wrap_angle(theta))])
-    # vertex-vertex
-    i, j = pc.object.index, pc.fixed.index
-    theta = rng.uniform(-math.pi, math.pi)
-    xy = obs.vertices[j] - rotate_vectors(theta, poly.vertices[i])
-    return np.array([xy[0], xy[1], theta])
-
-
-def sample_free_pose(
-    scenario: Scenario, world: CollisionWorld, rng: np.random.Generator, attempts: int = 200
-) -> Pose | None:
-    """A random collision-free pose touching nothing, in the obstacles' bounding box."""
-    V = np.vstack([o.polygon.vertices for o in scenario.obstacles])
-    r = scenario.object.polygon.radius
-    lo, hi = V.min(axis=0) - r, V.max(axis=0) + r
-    for _ in range(attempts):
-        X = np.array([*rng.uniform(lo, hi), rng.uniform(-math.pi, math.pi)])
-        if realizes(scenario, world, FREE, X):
-            return X
-    return None
-
-
-def sample_single_pc_state(
-    scenario: Scenario,
-    world: CollisionWorld,
-    pc: PrincipalContact,
-    rng: np.random.Generator,
-    attempts: int = 60,
-) -> Pose | None:
-    """A pose realising exactly ``{pc}``, by rejection sampling of :func:`sample_pc_pose`."""
-    state = frozenset([pc])
-    for _ in range(attempts):
-        X = sample_pc_pose(scenario, pc, rng)
-        if X is None:
-            return None
-        if realizes(scenario, world, state, X):
-            return X
-    return None
-
-
-# ------------------------------------------------------------------------------- the program
 
 
 @dataclass
@@ -240,9 +83,9 @@ class GeometricValidityProgram:
             n = d / max(1e-12, float(np.hypot(*d)))
             if len(var) == 2:
                 c = 0.5 * (float(np.min(V @ n)) + float(np.max(obs.vertices @ n)))
-                value = np.array([_angle(n), c])
+                value = np.array([vector_angle(n), c])
             else:
-                value = np.array([_angle(n)])
+                value = np.array([vector_angle(n)])
             self.prog.SetDecisionVariableValueInVector(var, value, guess)
         return guess
 
@@ -251,7 +94,7 @@ def edge_edge_orientation(scenario: Scenario, pc: PrincipalContact) -> float:
     """The object angle at which edge-edge PC ``pc`` puts its edges face to face."""
     poly = scenario.object.polygon
     obs = scenario.obstacle(pc.obstacle).polygon
-    return _angle(-obs.normals[pc.fixed.index]) - _angle(poly.normals[pc.object.index])
+    return vector_angle(-obs.normals[pc.fixed.index]) - vector_angle(poly.normals[pc.object.index])
 
 
 def fixed_orientation(scenario: Scenario, state: ContactState, near: float) -> float | None:
@@ -333,7 +176,7 @@ def build_geometric_validity_program(
             names.append(pc.obstacle)
     p0 = np.asarray(p0, dtype=float)
     th_fixed = fixed_orientation(scenario, state, float(p0[2]))
-    m = _margin(scenario)
+    m = margin(scenario)
     r = poly.radius
     prog = MathematicalProgram()
     X = prog.NewContinuousVariables(3, "X_WO")
@@ -489,168 +332,3 @@ def _dot2(a, b):  # noqa: ANN001, ANN202 - floats or symbolic expressions
 def _sub2(a, b) -> tuple:  # noqa: ANN001
     """``a - b`` for 2-vectors by scalar arithmetic (see :func:`_dot2`)."""
     return (a[0] - b[0], a[1] - b[1])
-
-
-def _ipopt_options() -> SolverOptions:
-    opts = SolverOptions()
-    sid = IpoptSolver().solver_id()
-    opts.SetOption(sid, "max_iter", IPOPT_MAX_ITER)
-    opts.SetOption(sid, "print_level", 0)
-    opts.SetOption(sid, "mu_strategy", "adaptive")
-    opts.SetOption(sid, "tol", 1e-9)
-    opts.SetOption(sid, "constr_viol_tol", 1e-10)
-    return opts
-
-
-_SOLVER: IpoptSolver | None = None
-_OPTIONS: SolverOptions | None = None
-
-
-def solve_geometric_validity(
-    handle: GeometricValidityProgram, scenario: Scenario, X_init: Pose
-) -> tuple[Pose | None, str]:
-    """Runs IPOPT once from ``X_init``. Returns the pose (``None`` on failure) and a status."""
-    global _SOLVER, _OPTIONS
-    if _SOLVER is None:
-        _SOLVER = IpoptSolver()
-        _OPTIONS = _ipopt_options()
-    if not _SOLVER.available():
-        return None, "IPOPT is not available"
-    guess = handle.initial_guess(X_init, scenario)
-    try:
-        result = _SOLVER.Solve(handle.prog, guess, _OPTIONS)
-    except RuntimeError as exc:  # a solver crash is a failed attempt, never a crash of ours
-        return None, f"IPOPT error: {exc}"
-    if not result.is_success():
-        return None, str(result.get_solution_result())
-    return handle.decode(result), "success"
-
-
-@dataclass
-class ValidityResult:
-    """Outcome of a validity test.
-
-    Attributes:
-        valid: whether a witness pose was found and independently confirmed.
-        pose: the witness (``None`` if not valid).
-        programs_solved: IPOPT solves spent.
-        reason: why not valid (empty when valid).
-    """
-
-    valid: bool
-    pose: Pose | None
-    programs_solved: int = 0
-    reason: str = ""
-
-
-def circular_mean_pose(poses: list[Pose]) -> Pose:
-    """Average of poses with the angle averaged on the circle (the paper's ``p0``)."""
-    P = np.asarray(poses, dtype=float)
-    th = math.atan2(float(np.mean(np.sin(P[:, 2]))), float(np.mean(np.cos(P[:, 2]))))
-    return np.array([float(np.mean(P[:, 0])), float(np.mean(P[:, 1])), th])
-
-
-class ValidityChecker:
-    """Tests contact states for geometric validity and samples poses in them.
-
-    Args:
-        scenario: the scenario.
-        world: its collision world (built if omitted).
-        restarts: IPOPT restarts per multi-PC state (each from a new ``p0``).
-    """
-
-    def __init__(
-        self, scenario: Scenario, world: CollisionWorld | None = None, restarts: int = 4
-    ) -> None:
-        self.scenario = scenario
-        self.world = world or CollisionWorld.from_scenario(scenario)
-        self.restarts = restarts
-        self.programs_solved = 0
-
-    def _nearby(self, state: ContactState, p0: Pose) -> list[str]:
-        r = self.scenario.object.polygon.radius
-        out = []
-        for o in self.scenario.obstacles:
-            V = o.polygon.vertices
-            d = np.max(np.maximum(V.min(axis=0) - p0[:2], p0[:2] - V.max(axis=0)).clip(0))
-            if d <= 3 * r or any(pc.obstacle == o.name for pc in state):
-                out.append(o.name)
-        return out
-
-    def p0_for(self, state: ContactState, rng: np.random.Generator) -> Pose | None:
-        """The paper's ``p0``: the circular mean of one satisfying pose per PC."""
-        poses = []
-        for pc in state_key(state):
-            X = sample_single_pc_state(self.scenario, self.world, pc, rng, attempts=20)
-            if X is None:
-                X = sample_pc_pose(self.scenario, pc, rng)
-            if X is None:
-                return None
-            poses.append(X)
-        return circular_mean_pose(poses)
-
-    def solve_from(self, state: ContactState, p0: Pose, X_init: Pose | None = None) -> Pose | None:
-        """One IPOPT solve towards ``p0``; the pose only if :func:`realizes` confirms it."""
-        try:
-            handle = build_geometric_validity_program(
-                self.scenario, state, p0, self._nearby(state, p0)
-            )
-        except ValueError:  # not realisable for a combinatorial reason: nothing to solve
-            return None
-        X, _ = solve_geometric_validity(handle, self.scenario, p0 if X_init is None else X_init)
-        self.programs_solved += 1
-        if X is None:
-            return None
-        X = np.array([X[0], X[1], float(wrap_angle(X[2]))])
-        return X if realizes(self.scenario, self.world, state, X) else None
-
-    def check(self, state: ContactState, rng: np.random.Generator) -> ValidityResult:
-        """Whether ``state`` is valid, with a witness pose."""
-        sc = self.scenario
-        start = self.programs_solved
-        if not is_normalized(state, sc.object.polygon, sc.obstacle_polygons):
-            return ValidityResult(False, None, 0, "two PCs on one obstacle or a PC inside another")
-        try:
-            fixed_orientation(sc, state, 0.0)
-        except ValueError as exc:
-            return ValidityResult(False, None, 0, str(exc))
-        if not state:
-            X = sample_free_pose(sc, self.world, rng)
-            return ValidityResult(
-                X is not None, X, 0, "" if X is not None else "no free pose sampled"
-            )
-        if len(state) == 1:
-            (pc,) = state
-            X = sample_single_pc_state(sc, self.world, pc, rng)
-            if X is not None:
-                return ValidityResult(True, X, 0)
-        for _ in range(self.restarts):
-            p0 = self.p0_for(state, rng)
-            if p0 is None:
-                break
-            X = self.solve_from(state, p0)
-            if X is not None:
-                return ValidityResult(True, X, self.programs_solved - start)
-        return ValidityResult(
-            False, None, self.programs_solved - start, f"no pose found in {self.restarts} restarts"
-        )
-
-    def sample_poses(
-        self, state: ContactState, k: int, rng: np.random.Generator, attempts_per_pose: int = 4
-    ) -> list[Pose]:
-        """Up to ``k`` distinct poses realising ``state`` (sampling; IPOPT for multi-PC states)."""
-        sc = self.scenario
-        out: list[Pose] = []
-        budget = k * attempts_per_pose
-        while len(out) < k and budget > 0:
-            budget -= 1
-            if not state:
-                X = sample_free_pose(sc, self.world, rng)
-            elif len(state) == 1:
-                X = sample_single_pc_state(sc, self.world, next(iter(state)), rng)
-            else:
-                p0 = self.p0_for(state, rng)
-                X = None if p0 is None else self.solve_from(state, p0)
-            if X is not None and all(np.linalg.norm(X - Y) > 1e-6 for Y in out):
-                out.append(X)
-        return out

@@ -1,0 +1,256 @@
+"""The paper-tables benchmark (Sec. V, Tables Ia, Ib, II, IIIa, IIIb): :func:`run` builds the
+whole document.
+
+For each paper scenario the hierarchical planner first plans from scratch with the scenario's
+settings; its contact-state path is then held fixed, as in the paper ("Given this OCG path, we
+varied ..."), and the tables of :mod:`hierplan.bench.tables` are run on it and printed beside
+the paper's numbers (:mod:`hierplan.bench.paper`). The document goes to stdout as it comes and
+to ``cfg.out`` with the machine, date and command.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import sys
+import time
+from collections.abc import Callable
+
+from hierplan.bench.check import validity
+from hierplan.bench.config import BenchConfig
+from hierplan.bench.machine import machine_description
+from hierplan.bench.paper import PAPER_IA, PAPER_IB, PAPER_II, PAPER_IIIA, PAPER_IIIB
+from hierplan.bench.report import Report, Steps
+from hierplan.bench.tables import speed_targets, table_2, table_a, table_b
+
+
+def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
+    """Runs the benchmark and returns the Markdown document (also written to ``cfg.out``)."""
+    from hierplan.planners import plan
+    from hierplan.problem import load_scenario
+
+    t_start = time.perf_counter()
+    now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    rep = Report(log=log)
+    header = [
+        "# Benchmarks: the paper's Tables I-III",
+        "",
+        f"- Machine: {machine_description()}",
+        f"- Date: {now}",
+        f"- Command: `{cfg.command}`",
+        f"- Seed {cfg.seed}; Table Ia averaged over {cfg.trials_ia} seeds, the others over "
+        f"{cfg.trials}; combined planner capped at {cfg.combined_cap_s:g} s per Table II cell.",
+        "- Times are wall-clock seconds on this machine, beside the paper's (Python + Box2D + "
+        "MATLAB, 2015). Every plan made here was re-checked step by step by the independent "
+        "validator (`hierplan check`); the *check* columns give its verdict.",
+    ]
+    rep.sections.append("\n".join(header))
+    log("\n".join(header))
+    grids = {
+        "tumble": (cfg.tumble_poses[:1] if cfg.quick else cfg.tumble_poses, 15),
+        "shelf": (cfg.shelf_poses[:1] if cfg.quick else cfg.shelf_poses, 5),
+    }
+    discs = cfg.discretizations[:1] if cfg.quick else cfg.discretizations
+    step = Steps(log)
+    contact_paths: dict[str, list] = {}
+    e2e_rows = []
+    for name in ("tumble", "shelf"):
+        scenario = load_scenario(cfg.models / f"{name}.yaml")
+        step(f"{name}: end-to-end hierarchical plan (scenario settings)")
+        res = plan(scenario, seed=cfg.seed)
+        contact_paths[name] = res.contact_path
+        s = res.stats
+        e2e_rows.append(
+            [
+                name,
+                res.status.value,
+                len(res.contact_path),
+                s.object_contact.time_s,
+                s.object_pose.extra.get("attempts", 0),
+                s.robot_contact.extra.get("attempts", 0),
+                s.backtracks,
+                s.object_pose.time_s + s.robot_contact.time_s,
+                s.total_time_s,
+                len(res.robot_contact.steps) if res else 0,
+                validity(scenario, res),
+            ]
+        )
+        if not res:
+            log(f"{name}: no plan ({res.stage}: {res.reason}); the tables need one")
+    rep.table(
+        "End to end (object contacts to robot contacts, with backtracking)",
+        "The scenario's own settings (5 poses per state, discretization 12). The contact path "
+        "found here is held fixed in the tables below.",
+        [
+            "scenario",
+            "status",
+            "OCS in path",
+            "OCG (s)",
+            "OPG runs",
+            "RCG runs",
+            "backtracks",
+            "OPG+RCG (s)",
+            "total (s)",
+            "steps",
+            "check",
+        ],
+        e2e_rows,
+    )
+    from hierplan.contacts import state_to_str
+
+    notes = [
+        "Contact-state paths held fixed below (found by the end-to-end runs):",
+        "",
+    ]
+    for name, cpath in contact_paths.items():
+        notes.append(f"- {name} ({len(cpath)} states): " + " -> ".join(map(state_to_str, cpath)))
+    notes += [
+        "",
+        "Counts as defined here: OPG nodes are every pose node built (samples, transition nodes "
+        "of Fig. 8, start and goal); *nodes in path* are the OPG nodes on the pose path (the "
+        "motions between them may add waypoints, which the RCG then covers). RCG nodes are the "
+        "accessible, stabilisable robot contact states `(pose, (c1, c2))` with ordered finger "
+        "assignments; *nodes in path* is the number of plan steps. The combined graph has a node "
+        "per pose of the OPG (waypoints included) and per assignment.",
+    ]
+    rep.text("\n".join(notes))
+    if not all(contact_paths.values()):
+        return _finish(cfg, rep, t_start)
+
+    tumble = load_scenario(cfg.models / "tumble.yaml")
+    shelf = load_scenario(cfg.models / "shelf.yaml")
+    measured: dict[str, dict] = {}
+    for scenario, poses_grid, paper, title in (
+        (tumble, grids["tumble"][0], PAPER_IA, "Table Ia: tumble, object-pose graph"),
+        (shelf, grids["shelf"][0], PAPER_IIIA, "Table IIIa: shelf, object-pose graph"),
+    ):
+        trials = cfg.trials_ia if scenario is tumble else cfg.trials
+        rows = table_a(scenario, contact_paths[scenario.name], poses_grid, trials, cfg, step)
+        measured[f"{scenario.name}_a"] = dict(rows)
+        rep.table(
+            title,
+            f"OPG construction and search on the fixed {len(contact_paths[scenario.name])}-state "
+            f"contact path, averaged over {trials} seed(s); *check* is a whole plan at that "
+            "setting (discretization 12).",
+            [
+                "poses/OCS",
+                "nodes",
+                "paper",
+                "nodes in path",
+                "paper",
+                "time (s)",
+                "paper (s)",
+                "found",
+                "check",
+            ],
+            [
+                [k, r["nodes"], paper[k][0], r["path"], paper[k][1], r["time"], paper[k][2]]
+                + [r["found"], r["check"]]
+                for k, r in rows
+            ],
+        )
+    for scenario, ib_poses, paper, title in (
+        (tumble, grids["tumble"][1], PAPER_IB, "Table Ib: tumble, robot-contact graph"),
+        (shelf, grids["shelf"][1], PAPER_IIIB, "Table IIIb: shelf, robot-contact graph"),
+    ):
+        n_ops, rows = table_b(scenario, contact_paths[scenario.name], ib_poses, discs, cfg, step)
+        measured[f"{scenario.name}_b"] = dict(rows)
+        rep.table(
+            title,
+            f"RCG construction and search over the {n_ops}-pose path of the hierarchical plan "
+            f"made with {ib_poses} poses per state; *check* is a whole plan at that setting.",
+            [
+                "discretization",
+                "nodes",
+                "paper",
+                "nodes in path",
+                "paper",
+                "time (s)",
+                "paper (s)",
+                "programs",
+                "RCG µs/program",
+                "Clarabel µs/program",
+                "check",
+            ],
+            [
+                [d, r["nodes"], paper[d][0], r["path"], paper[d][1], r["time"], paper[d][2]]
+                + [r["programs"], r["per_program"], r["clarabel_per_program"], r["check"]]
+                for d, r in rows
+            ],
+        )
+    cells = table_2(
+        tumble,
+        contact_paths["tumble"],
+        cfg.table2_poses[:1] if cfg.quick else cfg.table2_poses,
+        discs,
+        cfg,
+        step,
+    )
+    rows = []
+    for (k, d), c in cells.items():
+        pc = PAPER_II[(k, d)]
+        ratio = (
+            c["comb_time"] / c["hier_time"]
+            if c["comb_time"] is not None and c["hier_time"]
+            else None
+        )
+        rows.append(
+            [
+                k,
+                d,
+                c["comb_nodes"],
+                pc[0],
+                c["comb_time"],
+                pc[1],
+                c["hier_nodes"],
+                pc[2],
+                c["hier_time"],
+                pc[3],
+                ratio,
+                c["check"],
+            ]
+        )
+    unfinished = [f"{k}/{d}" for (k, d), c in cells.items() if c["comb_time"] is None]
+    rep.table(
+        "Table II: tumble, combined vs hierarchical",
+        "Both planners on the same contact path in the same run. Hierarchical: OPG + RCG nodes "
+        "and time. Combined: nodes of its one graph, time including pose sampling. `*` = not "
+        f"finished within the cap of {cfg.combined_cap_s:g} s (paper: 3 hours). "
+        + (
+            f"Unfinished cells (poses/discretization): {', '.join(unfinished)}."
+            if unfinished
+            else "Every cell finished."
+        ),
+        [
+            "poses/OCS",
+            "discretization",
+            "combined nodes",
+            "paper",
+            "combined (s)",
+            "paper (s)",
+            "hier. nodes",
+            "paper",
+            "hier. (s)",
+            "paper (s)",
+            "combined/hier. time",
+            "check (hier., comb.)",
+        ],
+        rows,
+    )
+    rep.table(
+        "Speed targets",
+        "",
+        ["measure", "target (s)", "measured (s)", "paper (s)"],
+        speed_targets(cells, measured, shelf, contact_paths["shelf"], step),
+    )
+    return _finish(cfg, rep, t_start)
+
+
+def _finish(cfg: BenchConfig, rep: Report, t_start: float) -> str:
+    rep.text(f"Whole benchmark: {time.perf_counter() - t_start:.0f} s.")
+    doc = "\n\n".join(rep.sections) + "\n"
+    if cfg.out is not None:
+        from hierplan.io import write_atomic
+
+        write_atomic(cfg.out, doc)
+        print(f"wrote {cfg.out}", file=sys.stderr)
+    return doc

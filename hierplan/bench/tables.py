@@ -1,0 +1,200 @@
+"""The runs of each table of Sec. V, on a contact-state path held fixed ("Given this OCG path,
+we varied ...").
+
+* **Ia / IIIa** (:func:`table_a`): the object-pose stage (Sec. IV-B) alone on that path for
+  each number of poses per state, averaged over ``trials`` seeds (3 for Table Ia, as the paper;
+  1 elsewhere by default), and a whole plan at each setting.
+* **Ib / IIIb** (:func:`table_b`): the robot-contact stage (Sec. IV-C) alone, for each surface
+  discretisation, on the pose path of the hierarchical plan made with ``ib_poses`` poses per
+  state (15 for tumble, the paper's "used 15 OPS"; 5 for shelf), and a whole plan at each.
+* **II** (:func:`table_2`): for each (poses per state, discretisation) cell, the hierarchical
+  planner and the combined planner on the same contact path in the same run; hierarchical
+  figures are OPG + RCG nodes and times (all attempts within the path), combined figures the
+  combined graph's nodes and its time including pose sampling. The combined planner gets
+  ``combined_cap_s`` per cell; unfinished cells are ``None`` (``*`` in the table, as in the
+  paper).
+* **Speed targets** (:func:`speed_targets`): this implementation's time targets beside the
+  measured cells and the paper's.
+
+Each returns rows of measured figures; :mod:`hierplan.bench.paper_tables` puts them beside the
+paper's numbers.
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Sequence
+from typing import Any
+
+from hierplan.bench.check import validity
+
+
+def _mean(xs: Sequence[float]) -> float | int | None:
+    """The mean; an ``int`` when every value is the same integer."""
+    if not xs:
+        return None
+    if all(isinstance(x, int) for x in xs) and len(set(xs)) == 1:
+        return xs[0]
+    return statistics.fmean(xs)
+
+
+def table_a(scenario, cpath, poses_grid, trials, cfg, step) -> list[tuple[int, dict]]:  # noqa: ANN001
+    from hierplan.planners import plan
+    from hierplan.planners.object_pose import plan_object_poses
+
+    rows = []
+    for k in poses_grid:
+        nodes, path, times = [], [], []
+        for t in range(trials):
+            step(f"{scenario.name}: OPG, {k} poses per state, trial {t + 1}/{trials}")
+            op = plan_object_poses(scenario, cpath, seed=cfg.seed + t, poses_per_state=k)
+            if op:
+                nodes.append(op.counts.nodes)
+                path.append(op.counts.path_graph_nodes)
+                times.append(op.time_s)
+        step(f"{scenario.name}: whole plan, {k} poses per state")
+        res = plan(scenario, seed=cfg.seed, poses_per_state=k, contact_path=cpath)
+        rows.append(
+            (
+                k,
+                {
+                    "nodes": _mean(nodes),
+                    "path": _mean(path),
+                    "time": _mean(times),
+                    "found": f"{len(times)}/{trials}",
+                    "check": validity(scenario, res),
+                },
+            )
+        )
+    return rows
+
+
+def table_b(scenario, cpath, poses, discs, cfg, step) -> tuple[int, list[tuple[int, dict]]]:  # noqa: ANN001
+    from hierplan.planners import plan
+    from hierplan.planners.robot_contact import plan_robot_contacts
+
+    step(f"{scenario.name}: the pose path of a plan with {poses} poses per state")
+    base = plan(scenario, seed=cfg.seed, poses_per_state=poses, contact_path=cpath)
+    if not base:
+        return 0, [(d, _empty_b(f"{base.status.value} ({base.stage})")) for d in discs]
+    op = base.object_pose
+    rows = []
+    for d in discs:
+        nodes, path, times, programs, clar = [], [], [], [], []
+        for t in range(cfg.trials):
+            step(f"{scenario.name}: RCG, discretization {d}, trial {t + 1}/{cfg.trials}")
+            rc = plan_robot_contacts(scenario, op.path, op.motions, surface_discretization=d)
+            nodes.append(rc.counts.nodes)
+            path.append(rc.counts.path_nodes)
+            times.append(rc.time_s)
+            programs.append(rc.counts.programs_solved)
+            clar.append(rc.counts.clarabel_time_s)
+        step(f"{scenario.name}: whole plan, {poses} poses per state, discretization {d}")
+        res = plan(
+            scenario,
+            seed=cfg.seed,
+            poses_per_state=poses,
+            surface_discretization=d,
+            contact_path=cpath,
+        )
+        solver_time = _mean(times)
+        n_prog = _mean(programs) or 0
+        rows.append(
+            (
+                d,
+                {
+                    "nodes": _mean(nodes),
+                    "path": _mean(path),
+                    "time": solver_time,
+                    "programs": n_prog,
+                    "per_program": 1e6 * solver_time / n_prog if n_prog else None,
+                    "clarabel_per_program": 1e6 * _mean(clar) / n_prog if n_prog else None,
+                    "check": validity(scenario, res),
+                },
+            )
+        )
+    return len(op.path), rows
+
+
+def _empty_b(check: str) -> dict:
+    return {
+        "nodes": None,
+        "path": None,
+        "time": None,
+        "programs": None,
+        "per_program": None,
+        "clarabel_per_program": None,
+        "check": check,
+    }
+
+
+def table_2(scenario, cpath, poses_grid, discs, cfg, step) -> dict[tuple[int, int], dict]:  # noqa: ANN001
+    from hierplan.planners import plan
+
+    cells = {}
+    for k in poses_grid:
+        for d in discs:
+            step(f"{scenario.name}: Table II hierarchical, {k} poses, discretization {d}")
+            h = plan(
+                scenario,
+                seed=cfg.seed,
+                poses_per_state=k,
+                surface_discretization=d,
+                contact_path=cpath,
+            )
+            hs = h.stats
+            step(f"{scenario.name}: Table II combined, {k} poses, discretization {d}")
+            c = plan(
+                scenario,
+                planner="combined",
+                seed=cfg.seed,
+                poses_per_state=k,
+                surface_discretization=d,
+                time_limit_s=cfg.combined_cap_s,
+                contact_path=cpath,
+            )
+            cs = c.stats.extra["combined"]
+            cells[(k, d)] = {
+                "hier_nodes": hs.object_pose.nodes + hs.robot_contact.nodes if h else None,
+                "hier_time": hs.object_pose.time_s + hs.robot_contact.time_s if h else None,
+                "comb_nodes": cs["nodes"] if c else None,
+                "comb_time": cs["time_s"] if c else None,
+                "check": f"{validity(scenario, h)}, {validity(scenario, c)}",
+            }
+    return cells
+
+
+def speed_targets(cells, measured, shelf, shelf_path, step) -> list[list[Any]]:  # noqa: ANN001
+    from hierplan.planners import plan
+
+    rows = []
+    for (k, d), target, paper in (((5, 12), 1.3, 129.0), ((10, 40), 4.2, 424.0)):
+        if (k, d) in cells:
+            rows.append(
+                [
+                    f"tumble hierarchical OPG + RCG, {k} poses / {d} (Table II cell)",
+                    target,
+                    cells[(k, d)]["hier_time"],
+                    paper,
+                ]
+            )
+    comb = [c["comb_time"] for c in cells.values()]
+    if comb:
+        worst = None if any(t is None for t in comb) else max(comb)
+        rows.append(["tumble combined, slowest Table II cell", 120.0, worst, "3 cells > 3 h"])
+    a = measured.get("shelf_a", {}).get(10, {}).get("time")
+    b = measured.get("shelf_b", {}).get(40, {}).get("time")
+    if a is not None and b is not None:
+        rows.append(["shelf Table IIIa (10 poses) + IIIb (40), single runs", 0.5, a + b, 32.6])
+    step("shelf: 10 poses per state, discretization 40")
+    res = plan(shelf, poses_per_state=10, surface_discretization=40, contact_path=shelf_path)
+    t = res.stats.object_pose.time_s + res.stats.robot_contact.time_s if res else None
+    rows.append(
+        [
+            "shelf planner on the fixed path, 10 poses / 40, pose-path backtracking included",
+            0.5,
+            t,
+            32.6,
+        ]
+    )
+    return rows

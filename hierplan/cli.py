@@ -316,6 +316,68 @@ def cmd_opg(args: argparse.Namespace) -> int:
     return run_opg(args)
 
 
+# -------------------------------------------------------------------------------- family
+
+FAMILY_MAX_COUNT = 10_000
+
+
+def _family_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "--count",
+        type=int,
+        required=True,
+        metavar="N",
+        help=f"number of tasks, 1..{FAMILY_MAX_COUNT}; 6 or more cover every kind",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        required=True,
+        metavar="S",
+        help="the family's seed (>= 0): the same seed writes the same files",
+    )
+    p.add_argument(
+        "--kinds",
+        default=None,
+        metavar="K1,K2",
+        help="only these kinds, cycled in the order given "
+        "(default: slide,tip,step_up,carry,shelf,roll)",
+    )
+
+
+@command(
+    "family",
+    "write a seeded family of everyday tasks, feasible by construction: DIR/<name>.yaml per "
+    "task and the index DIR/family.json; exit 2 on bad arguments, writing nothing",
+    _family_arguments,
+)
+def cmd_family(args: argparse.Namespace) -> int:
+    from hierplan.family import generate_family, parse_kinds, write_family
+
+    problems = []
+    kinds: tuple[str, ...] = ()
+    try:
+        kinds = parse_kinds(args.kinds)
+    except ValueError as exc:
+        problems.append(str(exc))
+    if not 1 <= args.count <= FAMILY_MAX_COUNT:
+        problems.append(f"--count: must be in 1..{FAMILY_MAX_COUNT}, got {args.count}")
+    if not 0 <= args.seed < 2**63:
+        problems.append(f"--seed: must be an integer in [0, 2^63), got {args.seed}")
+    if args.out.exists() and not args.out.is_dir():
+        problems.append(f"--out: {args.out} exists and is not a directory")
+    if problems:
+        _err(*(f"hierplan family: {p}" for p in problems))
+        return EXIT_BAD_INPUT
+    tasks = generate_family(args.count, args.seed, kinds)
+    paths = write_family(tasks, args.out, args.seed, kinds)
+    for task, path in zip(tasks, paths, strict=False):
+        print(f"{path}: {task.kind}")
+    print(f"{paths[-1]}: {len(tasks)} tasks of seed {args.seed} ({', '.join(kinds)})")
+    return EXIT_OK
+
+
 # ---------------------------------------------------------------------------------- main
 
 

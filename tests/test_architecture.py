@@ -34,7 +34,13 @@ LAYERS: list[tuple[str, ...]] = [
     ("hierplan.programs",),
     ("hierplan.problem",),
     ("hierplan.planners",),
-    ("hierplan.validate_plan", "hierplan.execution", "hierplan.viz", "hierplan.terminal"),
+    (
+        "hierplan.validate_plan",
+        "hierplan.execution",
+        "hierplan.viz",
+        "hierplan.terminal",
+        "hierplan.family",
+    ),
     ("hierplan.api", "hierplan"),
     ("hierplan.cli", "hierplan.plan_cli", "hierplan.bench", "hierplan.__main__"),
 ]

@@ -30,7 +30,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("hierplan.contacts", "hierplan.collision"),
     ("hierplan.motion",),
     ("hierplan.scenario",),
-    ("hierplan.contact_detection", "hierplan.plan_file"),
+    ("hierplan.contact_detection", "hierplan.plan_file", "hierplan.quality"),
     ("hierplan.programs",),
     ("hierplan.problem",),
     ("hierplan.planners",),

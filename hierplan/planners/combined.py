@@ -45,6 +45,7 @@ from hierplan.planners.result import (
 )
 from hierplan.planners.run import (
     Run,
+    contact_paths,
     contact_search_tally,
     keep_failure,
     path_text,
@@ -241,20 +242,18 @@ def plan_combined(
         if not oc:
             status = PlanStatus.TIMEOUT if oc.status is OCGStatus.TIMEOUT else PlanStatus.NO_PLAN
             return run.result(status, Failure("object_contact", oc.reason), oc=oc, extra=extra())
-        banned: set = set()
-        banned_edges: set = set()
-        paths = oc.paths(
-            banned if bt.prune_failed_prefixes else None, banned_edges, run.clock.expired
-        )
     else:
-        paths = iter([list(contact_path)])
-        banned, banned_edges = set(), set()
         run.tally["object_contact"].path_nodes = len(contact_path)
+    banned: set = set()
+    banned_edges: set = set()
+    paths = contact_paths(
+        run, oc, contact_path, banned if bt.prune_failed_prefixes else None, banned_edges
+    )
 
     last_failure: Failure | None = None  # the first failure at the deepest stage
     last_path: list[ContactState] = []
     last_op = None
-    for ci, cpath in enumerate(paths):
+    for ci, (cpath, guidance) in enumerate(paths):
         if ci >= bt.max_contact_paths:
             break
         last_path = list(cpath)
@@ -263,7 +262,7 @@ def plan_combined(
         for r in range(bt.max_resamples + 1):
             if run.clock.expired():
                 return _timeout(run, "object_pose", last_path, oc, last_op, extra())
-            op = run_object_pose_stage(run, scenario, cpath, ci, r, seed, checker)
+            op = run_object_pose_stage(run, scenario, cpath, ci, r, seed, checker, guidance)
             last_op = op
             combined["time_s"] += op.time_s
             if op.status is OPGStatus.TIMEOUT:

@@ -65,13 +65,14 @@ to an earlier stage (a failed object-pose or robot-contact run, or a skipped pos
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from hierplan.plan_file import Failure
 from hierplan.planners.result import Attempt, Backtracking, PlanResult, PlanStatus, ProgressCallback
 from hierplan.planners.run import (
     Run,
+    contact_paths,
     contact_search_tally,
     keep_failure,
     path_text,
@@ -195,15 +196,14 @@ def plan_hierarchical(
     last_rc: RobotContactResult | None = None
     if oc is not None:
         last_path: list[ContactState] = list(oc.path)
-        paths: Iterator[list[ContactState]] = oc.paths(
-            banned if bt.prune_failed_prefixes else None, banned_edges, run.clock.expired
-        )
     else:
         last_path = list(contact_path)
-        paths = iter([last_path])
         run.tally["object_contact"].path_nodes = len(last_path)
+    paths = contact_paths(
+        run, oc, contact_path, banned if bt.prune_failed_prefixes else None, banned_edges
+    )
     n_paths = 0
-    for ci, cpath in enumerate(paths):
+    for ci, (cpath, guidance) in enumerate(paths):
         if ci >= bt.max_contact_paths:
             break
         n_paths += 1
@@ -215,7 +215,7 @@ def plan_hierarchical(
         for r in range(bt.max_resamples + 1):
             if run.clock.expired():
                 return timeout_result(run, "object_pose", last_path, oc, last_op, last_rc)
-            op = run_object_pose_stage(run, scenario, cpath, ci, r, seed, checker)
+            op = run_object_pose_stage(run, scenario, cpath, ci, r, seed, checker, guidance)
             last_op = op
             if op.status is OPGStatus.TIMEOUT:
                 return timeout_result(run, "object_pose", cpath, oc, op, last_rc, op.reason)

@@ -10,7 +10,8 @@ backtracking); :func:`keep_failure` picks the failure a run reports.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -256,6 +257,64 @@ def run_object_contact_stage(
     return oc, witness_s0
 
 
+def contact_paths(
+    run: Run,
+    oc: ObjectContactResult | None,
+    contact_path: Sequence[ContactState] | None,
+    banned: set | None,
+    banned_edges: set,
+) -> Iterator[tuple[list[ContactState], Guidance]]:
+    """The contact paths a planner tries, best first, each with its :class:`Guidance`.
+
+    From the object-contact result: its piece paths (each distinct sequence of pieces once;
+    ``banned`` prefixes and ``banned_edges`` read as the iteration goes); or the one fixed
+    ``contact_path`` without guidance.
+    """
+    if oc is None:
+        yield list(contact_path), Guidance()
+        return
+    free = oc.transitions.free if oc.transitions is not None else None
+    for pieces in oc.piece_paths(banned, banned_edges, run.clock.expired):
+        if free is None:
+            from hierplan.planners.object_contact import free_intervals
+
+            free = free_intervals(run.scenario)
+        yield [p.state for p in pieces], Guidance.of(run.scenario, oc, pieces, free)
+
+
+@dataclass(frozen=True)
+class Guidance:
+    """What the object-contact stage knows of a contact path that the object-pose stage uses.
+
+    Attributes:
+        admissible: ``admissible(i, X)``: whether pose ``X`` lies in the piece of layer ``i``
+            (its contacts in the free intervals the piece path means; ``None``: any pose).
+        witnesses: per transition ``i -> i + 1``, the object-contact stage's transition
+            witness (a checked connection) or ``None``; ``None`` when there are none.
+    """
+
+    admissible: Callable[[int, Any], bool] | None = None
+    witnesses: list | None = None
+
+    @staticmethod
+    def of(scenario: Scenario, oc: ObjectContactResult, pieces: Sequence, free: Any) -> Guidance:
+        """The guidance of piece path ``pieces`` of ``oc`` (``free``: the free intervals)."""
+        from hierplan.planners.object_contact import pieces_at
+
+        split = [any(k is not None for k in p.intervals) for p in pieces]
+
+        def admissible(i: int, X: Any) -> bool:
+            if not split[i]:
+                return True
+            return pieces_at(scenario, free, pieces[i].state, X)[0] == pieces[i]
+
+        witnesses = None
+        if oc.transitions is not None:
+            pairs = zip(pieces[:-1], pieces[1:], strict=True)
+            witnesses = [oc.transitions.find(p, q) for p, q in pairs]
+        return Guidance(admissible if any(split) else None, witnesses)
+
+
 def run_object_pose_stage(
     run: Run,
     scenario: Scenario,
@@ -264,10 +323,12 @@ def run_object_pose_stage(
     r: int,
     seed: int,
     checker: Any,
+    guidance: Guidance | None = None,
 ) -> ObjectPoseResult:
     """Runs the object-pose stage on contact path ``ci`` (resample ``r``), tallied on ``run``.
 
     Resample 0 uses ``seed``; resample ``r > 0`` the seed :func:`derived_seed` gives.
+    ``guidance`` keeps the layers in their pieces and reuses the transition witnesses.
     """
     from hierplan.planners.object_pose import plan_object_poses
 
@@ -284,6 +345,8 @@ def run_object_pose_stage(
         poses_per_state=scenario.planner.poses_per_state,
         time_limit_s=max(run.clock.remaining(), 1e-3),
         checker=checker,
+        admissible=None if guidance is None else guidance.admissible,
+        witnesses=None if guidance is None else guidance.witnesses,
     )
     t = run.tally["object_pose"]
     t.attempts += 1

@@ -32,7 +32,7 @@ The files, from the bottom up (each imports only files above it in this list):
 from hierplan.planners.object_contact.candidates import pair_candidate_poses, penetration_depths
 from hierplan.planners.object_contact.graph import SEARCHES, plan_object_contacts
 from hierplan.planners.object_contact.intervals import FreeIntervals, free_intervals
-from hierplan.planners.object_contact.pieces import Piece, piece_contains
+from hierplan.planners.object_contact.pieces import Piece, piece_contains, pieces_at
 from hierplan.planners.object_contact.ranking import best_first_paths
 from hierplan.planners.object_contact.result import (
     STAGE,
@@ -58,5 +58,6 @@ __all__ = [
     "pair_candidate_poses",
     "penetration_depths",
     "piece_contains",
+    "pieces_at",
     "plan_object_contacts",
 ]

@@ -157,8 +157,12 @@ class ObjectContactResult:
         the next paths avoid it. Stops when ``expired()`` is true; nothing is yielded when no
         path exists.
         """
+        seen: set[tuple[ContactState, ...]] = set()
         for pieces in self.piece_paths(banned_prefixes, banned_pairs, expired):
-            yield [p.state for p in pieces]
+            key = tuple(p.state for p in pieces)
+            if key not in seen:
+                seen.add(key)
+                yield list(key)
 
     def piece_paths(
         self,
@@ -166,7 +170,9 @@ class ObjectContactResult:
         banned_pairs: set[frozenset[ContactState]] | None = None,
         expired: Callable[[], bool] | None = None,
     ) -> Iterator[list[Piece]]:
-        """Like :meth:`paths`, with the pieces (one per distinct sequence of states)."""
+        """Like :meth:`paths`, as pieces: each distinct sequence of pieces once (the same
+        states through other free intervals, e.g. landing beyond another block on the table,
+        is another piece path)."""
         if self.start_piece is None or self.goal_piece is None or not self.path:
             return
         yield from ranked_piece_paths(self, banned_prefixes, banned_pairs, expired)
@@ -264,7 +270,7 @@ def ranked_piece_paths(
             return (start.state, other.state) in prefixes
         return False
 
-    seen: set[tuple[ContactState, ...]] = set()
+    seen: set[tuple[Piece, ...]] = set()
     for pieces, _ in best_first_paths(
         r.piece_graph,
         r.start_piece,
@@ -277,7 +283,7 @@ def ranked_piece_paths(
         hidden=hidden,
         bans=lambda: (len(prefixes), len(pairs)),
     ):
-        key = tuple(p.state for p in pieces)
+        key = tuple(pieces)
         if key not in seen:
             seen.add(key)
-            yield pieces
+            yield list(pieces)

@@ -5,10 +5,17 @@ A path of the object-pose graph becomes one :class:`~hierplan.motion.Motion` per
 points at its start), ``modes`` (per point: ``sticking``, ``sliding``, ``breaking``, or
 ``making`` for a point that is within the contact tolerance but apart and approaching, which
 carries no force during the motion; :func:`contact_modes`), and the start and end states.
+
+A rotation within one contact state through more than :data:`MAX_ROTATION_STEP_RAD` becomes
+several equal rotations with waypoints between them: the robot-contact stage can change its
+grip there (a triangle rolled over its corner passes its balance point, where the finger that
+pushed it over must become the one that lowers it). Every part keeps the checked primitive's
+states, since it is part of it.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import networkx as nx
@@ -20,6 +27,9 @@ from hierplan.motion import MODE_SPEED_TOL, Motion, rotation_about, translation
 from hierplan.planners.object_pose.pc_geometry import pc_gaps
 from hierplan.planners.object_pose.primitives import Connection, PoseNode
 from hierplan.scenario import Scenario
+
+MAX_ROTATION_STEP_RAD = math.radians(30.0)
+"""Longest rotation within one contact state made as one motion of the pose path."""
 
 
 def contact_modes(
@@ -64,13 +74,24 @@ def extract_path(
         shift = float(X[2] - conn.primitives[0].X0[2])
         layer_u, layer_v = G.nodes[u]["node"].layer, G.nodes[v]["node"].layer
         for k, prim in enumerate(conn.primitives):
+            s0, s1 = conn.states[k], conn.states[k + 1]
             if prim.type == "rotation":
-                m = rotation_about(X, prim.pivot_W, prim.dtheta)
+                parts = 1
+                if s0 == s1:
+                    parts = max(1, math.ceil(abs(prim.dtheta) / MAX_ROTATION_STEP_RAD - 1e-9))
+                for _ in range(parts - 1):
+                    m = rotation_about(X, prim.pivot_W, prim.dtheta / parts)
+                    cps, modes = contact_modes(scenario, m, s0)
+                    m.extra.update(contact_points=cps, modes=modes, state_start=s0, state_end=s0)
+                    motions.append(m)
+                    X = m.X_end
+                    layer = layer_u if s0 == G.nodes[u]["node"].state else layer_v
+                    path.append(PoseNode(X, s0, layer, "waypoint"))
+                m = rotation_about(X, prim.pivot_W, prim.dtheta / parts)
             elif prim.type == "translation":
                 m = translation(X, np.array([prim.X1[0], prim.X1[1], X[2]]))
             else:
                 m = Motion("prehensile", X, np.array([prim.X1[0], prim.X1[1], prim.X1[2] + shift]))
-            s0, s1 = conn.states[k], conn.states[k + 1]
             cps, modes = contact_modes(scenario, m, s0)
             m.extra.update(contact_points=cps, modes=modes, state_start=s0, state_end=s1)
             motions.append(m)

@@ -40,7 +40,7 @@ cannot change their grip.
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -98,6 +98,39 @@ class _NodeData:
     origin_pose: Pose | None = None
 
 
+EXTENSION_FRACTIONS = (1.0, 0.5, 0.25)
+"""Free-state extensions go these fractions of the object's diameter from the pose where a
+transition broke its contacts (each free one a node)."""
+
+BRIDGES = 2
+"""Closest pairs joining each two groups of a layer's poses that nearest neighbours leave apart."""
+
+
+def _bridges(D: np.ndarray, pairs: set[tuple[int, int]]) -> set[tuple[int, int]]:
+    """The :data:`BRIDGES` closest pairs between every two connected components of the
+    nearest-neighbour pairs (poses sampled near the start and near the goal form two groups
+    whose nearest neighbours are their own: without a bridge no path could join them).
+
+    >>> D = np.array([[0, 1, 9, 9], [1, 0, 8, 9], [9, 8, 0, 1], [9, 9, 1, 0]], dtype=float)
+    >>> sorted(_bridges(D, {(0, 1), (2, 3)}))
+    [(0, 2), (1, 2)]
+    """
+    H = nx.Graph()
+    H.add_nodes_from(range(len(D)))
+    H.add_edges_from(pairs)
+    groups = sorted((sorted(c) for c in nx.connected_components(H)), key=lambda c: c[0])
+    out: set[tuple[int, int]] = set()
+    for gi in range(len(groups)):
+        for gj in range(gi + 1, len(groups)):
+            A, B = np.array(groups[gi]), np.array(groups[gj])
+            sub = D[np.ix_(A, B)]
+            flat = np.argsort(sub, axis=None, kind="stable")[:BRIDGES]
+            for f in flat:
+                a, b = int(A[f // len(B)]), int(B[f % len(B)])
+                out.add((min(a, b), max(a, b)))
+    return out
+
+
 def _pose_distance(A: Pose, B: Pose, radius: float) -> float:
     return float(np.hypot(B[0] - A[0], B[1] - A[1])) + radius * abs(float(wrap_angle(B[2] - A[2])))
 
@@ -124,9 +157,13 @@ class OPGBuilder:
         deadline: float,
         neighbours: int | None,
         lazy: bool = True,
+        admissible: Callable[[int, Pose], bool] | None = None,
+        witnesses: Sequence[Connection | None] | None = None,
     ) -> None:
         self.sc = scenario
         self.lazy = lazy
+        self.admissible = admissible
+        self.witnesses = witnesses
         self.path = path
         self.vc = checker
         self.seed = seed
@@ -159,6 +196,11 @@ class OPGBuilder:
         self.layers[layer].append(nid)
         self.G.add_node(nid, node=PoseNode(X, self.path[layer], layer, kind))
         return nid, True
+
+    def allowed(self, X: Pose, layer: int) -> bool:
+        """Whether a new pose ``X`` may join ``layer``: the caller's ``admissible`` test (the
+        planner passes one that keeps each layer in its piece of the contact path)."""
+        return self.admissible is None or bool(self.admissible(layer, X))
 
     def add_connection(self, u: int, v: int, conn: Connection, both: bool) -> None:
         """Adds the checked edge ``u -> v`` (and ``v -> u`` reversed, with ``both``); its weight
@@ -221,6 +263,7 @@ class OPGBuilder:
             if i < last:
                 self._sample(i + 1)
                 self._tick()
+                self._add_witness(i)
                 self._transitions(i)
             self._tick()
             self._connect_layer(i)
@@ -238,12 +281,33 @@ class OPGBuilder:
         rng = np.random.default_rng([self.seed, i])
         S = self.path[i]
         k, attempts = (self.k, 4) if state_freedom(S) > 0 else (min(self.k, 2), 2)
-        for X in self.vc.sample_poses(S, k, rng, attempts_per_pose=attempts):
+        accept = None if self.admissible is None else (lambda X: self.allowed(X, i))
+        for X in self.vc.sample_poses(S, k, rng, attempts_per_pose=attempts, accept=accept):
             _, new = self.add_node(X, i, "sample")
             self.counts.sampled += int(new)
         self.counts.validity_programs += self.vc.programs_solved - solved0
 
     # -------------------------------------------------------------- transitions
+    def _add_witness(self, i: int) -> None:
+        """The transition from layer ``i`` to ``i + 1`` that the object-contact stage found
+        (``witnesses[i]``, a checked connection; reused, not searched again), as two nodes and
+        their edge."""
+        conn = None if self.witnesses is None else self.witnesses[i]
+        if conn is None:
+            return
+        X0, X1 = conn.primitives[0].X0, conn.primitives[-1].X1
+        if not (self.allowed(X0, i) and self.allowed(X1, i + 1)):
+            return
+        ends = []
+        for j, X, other, Y in ((i, X0, i + 1, X1), (i + 1, X1, i, X0)):
+            extra = {}
+            if not self.path[j] and self.path[other]:
+                extra = {"origin_state": self.path[other], "origin_pose": Y}
+            nid, new = self.add_node(X, j, "witness", **extra)
+            self.counts.witness += int(new)
+            ends.append(nid)
+        self.add_connection(ends[0], ends[1], conn, both=False)
+
     def _transitions(self, i: int) -> None:
         """Fig. 8, steps 2-3: break from the more-constrained layer's poses, make from the
         less-constrained layer's poses; the new poses join the other layer."""
@@ -266,6 +330,8 @@ class OPGBuilder:
             extra = {}
             if not Sl:
                 extra = {"origin_state": Sm, "origin_pose": self.nodes[n].X}
+            if not self.allowed(conn.primitives[-1].X1, less):
+                continue
             nid, new = self.add_node(conn.primitives[-1].X1, less, "transition", **extra)
             self.counts.transition += int(new)
             self._orient(n, more, nid, less, conn)
@@ -273,6 +339,8 @@ class OPGBuilder:
             if c is None:
                 continue
             conn = self.tr.connection(opts[c], "make")
+            if not self.allowed(conn.primitives[-1].X1, more):
+                continue
             nid, new = self.add_node(conn.primitives[-1].X1, more, "transition")
             self.counts.transition += int(new)
             self._orient(n, less, nid, more, conn)
@@ -331,7 +399,7 @@ class OPGBuilder:
                 if conn is not None:
                     self.add_connection(a, b, conn, both=True)
             return
-        pairs = self._near_pairs(ids)
+        pairs = self._near_pairs(ids, every=not S)
         groups = []
         for a, b in pairs:
             XA, XB = self.nodes[a].X, self.nodes[b].X
@@ -347,16 +415,20 @@ class OPGBuilder:
             if c is not None:
                 self.add_connection(a, b, self.tr.connection(opts[c], kind), both=True)
 
-    def _near_pairs(self, ids: list[int]) -> list[tuple[int, int]]:
+    def _near_pairs(self, ids: list[int], every: bool = False) -> list[tuple[int, int]]:
+        """The pairs of ``ids`` to connect: each with its ``neighbours`` nearest, joined by
+        :func:`_bridges` (``every``: all pairs; the free state, where straight moves around
+        obstacles need distant waypoints, lifted poses above the start and the goal)."""
         P = np.array([self.nodes[n].X for n in ids])
         D = np.hypot(P[:, None, 0] - P[None, :, 0], P[:, None, 1] - P[None, :, 1])
         D = D + self.radius * np.abs(wrap_angle(P[:, None, 2] - P[None, :, 2]))
         pairs: set[tuple[int, int]] = set()
-        k = len(ids) - 1 if self.neighbours is None else min(self.neighbours, len(ids) - 1)
+        k = len(ids) - 1 if self.neighbours is None or every else min(self.neighbours, len(ids) - 1)
         for a in range(len(ids)):
             order = np.argsort(D[a], kind="stable")
             for b in order[1 : k + 1]:
                 pairs.add((min(a, int(b)), max(a, int(b))))
+        pairs |= _bridges(D, pairs)
         return [(ids[a], ids[b]) for a, b in sorted(pairs, key=lambda ab: (D[ab[0], ab[1]], ab))]
 
     def _exact_options(self, XA: Pose, XB: Pose, S: ContactState) -> list[Option]:
@@ -470,7 +542,7 @@ class OPGBuilder:
         origins, groups = [], []
         for n in list(self.layers[i]):
             nd = self.nodes[n]
-            if nd.kind != "transition" or nd.origin_state is None:
+            if nd.kind not in ("transition", "witness") or nd.origin_state is None:
                 continue
             dirs = []
             for pc in state_key(nd.origin_state):
@@ -479,17 +551,19 @@ class OPGBuilder:
                     dirs += [d, -d]
                 dirs.append(self.tr.away(pc, nd.origin_pose))
             for d in dirs:
-                opts = []
-                for frac in (1.0, 0.5, 0.25):
+                # every distance that is free becomes a node: lifted just clear of a low
+                # block, a box needs no detour over the height of its own size
+                for frac in EXTENSION_FRACTIONS:
                     Y = np.array([nd.X[0] + frac * L * d[0], nd.X[1] + frac * L * d[1], nd.X[2]])
-                    opts.append([(Primitive("prehensile", nd.X, Y), FREE, FREE)])
-                origins.append(n)
-                groups.append(opts)
+                    origins.append(n)
+                    groups.append([[(Primitive("prehensile", nd.X, Y), FREE, FREE)]])
         self._tick()
         for n, opts, c in zip(origins, groups, self.tr.select(groups), strict=True):
             if c is None:
                 continue
             conn = self.tr.connection(opts[c], "prehensile")
+            if not self.allowed(conn.primitives[-1].X1, i):
+                continue
             nid, new = self.add_node(conn.primitives[-1].X1, i, "extension")
             if new:
                 self.counts.extension += 1

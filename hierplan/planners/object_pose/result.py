@@ -43,6 +43,7 @@ class OPGCounts:
         sampled: nodes from pose sampling.
         transition: nodes made by transition perturbations.
         extension: free-state nodes pushed along the tangents of broken contacts.
+        witness: nodes of the object-contact stage's transition witnesses reused.
         path_graph_nodes: graph nodes on the returned path (the paper's "nodes in path").
         path_nodes: poses on the returned path including waypoints between primitives.
         motions: primitives on the returned path (``path_nodes - 1``).
@@ -60,6 +61,7 @@ class OPGCounts:
     sampled: int = 0
     transition: int = 0
     extension: int = 0
+    witness: int = 0
     path_graph_nodes: int = 0
     path_nodes: int = 0
     motions: int = 0

@@ -14,18 +14,20 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import networkx as nx
 
 from hierplan.contacts import ContactState, PrincipalContact, state_contains, state_to_str
+from hierplan.geometry import Pose
 from hierplan.planners.object_pose.graph import (
     UNSTABLE_POSE_COST_M,
     OPGBuilder,
     OPGTimeoutError,
     support_costs,
 )
+from hierplan.planners.object_pose.primitives import Connection
 from hierplan.planners.object_pose.result import (
     ObjectPoseResult,
     OPGStatus,
@@ -77,6 +79,8 @@ def plan_object_poses(
     neighbours: int | None = NEIGHBOURS,
     unstable_pose_cost: float = UNSTABLE_POSE_COST_M,
     lazy: bool = True,
+    admissible: Callable[[int, Pose], bool] | None = None,
+    witnesses: Sequence[Connection | None] | None = None,
 ) -> ObjectPoseResult:
     """Builds the OPG along ``contact_path`` and searches it (paper IV-B).
 
@@ -98,6 +102,14 @@ def plan_object_poses(
         lazy: add in-layer connections unchecked and check only those a search needs
             (:class:`PathSource`); ``False`` checks every connection while building. Both give
             a shortest path of the same checked graph.
+        admissible: ``admissible(i, X)`` tells whether a pose ``X`` made for layer ``i``
+            (sampled, or by a transition or a free-state extension; not the start and goal)
+            may join it. The planner keeps each layer in its piece of the contact path (the
+            free interval of its contacts: a box landed beyond a block on the table top is
+            not on the part of the table the path means).
+        witnesses: for each pair of consecutive layers ``i, i + 1``, a checked connection from
+            a pose of layer ``i`` to one of layer ``i + 1`` (the object-contact stage's
+            transition witness) or ``None``; each becomes two nodes and their edge.
 
     Returns:
         An :class:`ObjectPoseResult` (FOUND, NO_PATH or TIMEOUT).
@@ -136,9 +148,15 @@ def plan_object_poses(
             neighbours=neighbours,
             unstable_pose_cost=unstable_pose_cost,
             lazy=lazy,
+            admissible=admissible,
+            witnesses=witnesses,
         )
 
-    b = OPGBuilder(scenario, path, checker, seed, k, t0 + limit, neighbours, lazy)
+    if witnesses is not None and len(witnesses) != len(path) - 1:
+        raise ValueError(f"{len(witnesses)} witnesses for a contact path of {len(path)} states")
+    b = OPGBuilder(
+        scenario, path, checker, seed, k, t0 + limit, neighbours, lazy, admissible, witnesses
+    )
     b.G.graph["scenario"] = scenario
     status, reason = OPGStatus.FOUND, ""
     try:

@@ -10,6 +10,7 @@ by :func:`~hierplan.programs.geometric_validity.realization.realizes`. The outco
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +30,10 @@ from hierplan.programs.geometric_validity.sampling import (
     sample_single_pc_state,
 )
 from hierplan.scenario import Scenario
+
+ACCEPT_ATTEMPTS_FACTOR = 6
+"""How many times more attempts :meth:`ValidityChecker.sample_poses` makes when only the poses
+an ``accept`` test passes count."""
 
 
 @dataclass
@@ -141,12 +146,21 @@ class ValidityChecker:
         )
 
     def sample_poses(
-        self, state: ContactState, k: int, rng: np.random.Generator, attempts_per_pose: int = 4
+        self,
+        state: ContactState,
+        k: int,
+        rng: np.random.Generator,
+        attempts_per_pose: int = 4,
+        accept: Callable[[Pose], bool] | None = None,
     ) -> list[Pose]:
-        """Up to ``k`` distinct poses realising ``state`` (sampling; IPOPT for multi-PC states)."""
+        """Up to ``k`` distinct poses realising ``state`` (sampling; IPOPT for multi-PC states).
+
+        With ``accept``, only poses it accepts count, and the attempts are
+        :data:`ACCEPT_ATTEMPTS_FACTOR` times as many (a piece of a state is a part of it).
+        """
         sc = self.scenario
         out: list[Pose] = []
-        budget = k * attempts_per_pose
+        budget = k * attempts_per_pose * (1 if accept is None else ACCEPT_ATTEMPTS_FACTOR)
         while len(out) < k and budget > 0:
             budget -= 1
             if not state:
@@ -156,6 +170,8 @@ class ValidityChecker:
             else:
                 p0 = self.p0_for(state, rng)
                 X = None if p0 is None else self.solve_from(state, p0)
-            if X is not None and all(np.linalg.norm(X - Y) > 1e-6 for Y in out):
+            if X is None or (accept is not None and not accept(X)):
+                continue
+            if all(np.linalg.norm(X - Y) > 1e-6 for Y in out):
                 out.append(X)
         return out

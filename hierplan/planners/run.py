@@ -298,12 +298,19 @@ class Guidance:
 
     @staticmethod
     def of(scenario: Scenario, oc: ObjectContactResult, pieces: Sequence, free: Any) -> Guidance:
-        """The guidance of piece path ``pieces`` of ``oc`` (``free``: the free intervals)."""
+        """The guidance of piece path ``pieces`` of ``oc`` (``free``: the free intervals).
+
+        A pose of a split state must lie in its piece; a pose of the free state must be
+        graspable (:func:`graspable`), since the robot holds the object there alone.
+        """
         from hierplan.planners.object_contact import pieces_at
 
         split = [any(k is not None for k in p.intervals) for p in pieces]
+        grasp = graspable(scenario) if any(not p.state for p in pieces) else None
 
         def admissible(i: int, X: Any) -> bool:
+            if not pieces[i].state:
+                return grasp is None or grasp(X)
             if not split[i]:
                 return True
             return pieces_at(scenario, free, pieces[i].state, X)[0] == pieces[i]
@@ -312,7 +319,47 @@ class Guidance:
         if oc.transitions is not None:
             pairs = zip(pieces[:-1], pieces[1:], strict=True)
             witnesses = [oc.transitions.find(p, q) for p, q in pairs]
-        return Guidance(admissible if any(split) else None, witnesses)
+        return Guidance(admissible if any(split) or grasp else None, witnesses)
+
+
+def graspable(scenario: Scenario) -> Callable[[Any], bool] | None:
+    """A test of whether the robot can hold the object alone at a pose: some two of the
+    surface points (the robot-contact stage's discretisation) are accessible there (their
+    finger discs clear of every obstacle) and force-close with the finger friction, which
+    every prehensile move needs (paper II: "for any stable set of robot contacts, ... possibly
+    subject to additional constraints such as force closure"). Force closure does not depend on
+    the pose: the closing pairs are found once. ``None`` (no test) for more than two fingers,
+    where three points may close when no two do.
+    """
+    import itertools
+
+    import numpy as np
+
+    from hierplan.contacts import FREE
+    from hierplan.planners.robot_contact import (
+        accessible_points,
+        is_force_closure,
+        robot_contact_points,
+    )
+
+    if scenario.robot.fingers != 2:
+        return None
+    poly = scenario.object.polygon
+    points = robot_contact_points(poly, scenario.planner.surface_discretization)
+    p_O = np.array([c.p_O for c in points])
+    n_O = np.array([c.n_O for c in points])
+    mu = scenario.robot.friction
+    pairs = [
+        (a, b)
+        for a, b in itertools.combinations(range(len(points)), 2)
+        if is_force_closure(p_O[[a, b]], -n_O[[a, b]], mu, poly.radius)
+    ]
+
+    def test(X: Any) -> bool:
+        ok = accessible_points(scenario, X, FREE, points)
+        return any(ok[a] and ok[b] for a, b in pairs)
+
+    return test
 
 
 def run_object_pose_stage(

@@ -25,7 +25,7 @@ from hierplan.contact_detection import environment_contact_points
 from hierplan.contacts import ContactPoint, ContactState
 from hierplan.motion import MODE_SPEED_TOL, Motion, rotation_about, translation
 from hierplan.planners.object_pose.pc_geometry import pc_gaps
-from hierplan.planners.object_pose.primitives import Connection, PoseNode
+from hierplan.planners.object_pose.primitives import Connection, PoseNode, primitive_key
 from hierplan.scenario import Scenario
 
 MAX_ROTATION_STEP_RAD = math.radians(30.0)
@@ -83,11 +83,14 @@ def extract_path(
                     m = rotation_about(X, prim.pivot_W, prim.dtheta / parts)
                     cps, modes = contact_modes(scenario, m, s0)
                     m.extra.update(contact_points=cps, modes=modes, state_start=s0, state_end=s0)
+                    m.extra["key"] = primitive_key(prim)
                     motions.append(m)
                     X = m.X_end
                     layer = layer_u if s0 == G.nodes[u]["node"].state else layer_v
                     path.append(PoseNode(X, s0, layer, "waypoint"))
                 m = rotation_about(X, prim.pivot_W, prim.dtheta / parts)
+                if parts > 1:
+                    m.extra["key"] = primitive_key(prim)
             elif prim.type == "translation":
                 m = translation(X, np.array([prim.X1[0], prim.X1[1], X[2]]))
             else:

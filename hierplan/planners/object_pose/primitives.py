@@ -151,8 +151,10 @@ def _pose_key(X: Pose) -> tuple[float, float, float]:
 
 def motion_key(m: Motion) -> tuple:
     """A motion's type and end poses (angles wrapped, rounded to 1e-9): equal for a motion of a
-    pose path and the graph primitive it came from (:func:`primitive_key`), in any OPG."""
-    return (m.type, _pose_key(m.X_start), _pose_key(m.X_end))
+    pose path and the graph primitive it came from (:func:`primitive_key`), in any OPG. A part
+    of a primitive split in the pose path carries the primitive's key (``extra["key"]``)."""
+    key = m.extra.get("key")
+    return key if key is not None else (m.type, _pose_key(m.X_start), _pose_key(m.X_end))
 
 
 def primitive_key(p: Primitive) -> tuple:

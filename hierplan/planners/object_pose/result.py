@@ -85,8 +85,9 @@ class PathSource:
     the first path is a Dijkstra shortest path over the graph, its unchecked edges are checked
     (an edge that fails is removed, one that passes gets its true cost) and the search repeats
     until the path found has only checked edges, which makes it a shortest path of the fully
-    checked graph. Every later path first checks the rest (:meth:`check_all`), then follows
-    Yen's algorithm.
+    checked graph. Later paths follow Yen's algorithm lazily in the same way: a path with
+    unchecked edges has them checked and the iteration restarts, so each path given is the
+    cheapest of the checked graph not given before, without checking every edge.
     """
 
     def __init__(
@@ -138,18 +139,29 @@ class PathSource:
             if path is not None:
                 self.given.add(tuple(path))
                 return path
-        self.check_all()
-        if self._it is None:
-            view = nx.restricted_view(self.graph, [], sorted(self.avoided))
-            self._it = nx.shortest_simple_paths(view, self.source, self.target, "weight")
-        try:
-            while True:
+        G = self.graph
+        while True:
+            if self._it is None:
+                view = nx.restricted_view(G, [], sorted(self.avoided))
+                self._it = nx.shortest_simple_paths(view, self.source, self.target, "weight")
+            try:
                 path = next(self._it)
-                if tuple(path) not in self.given:
-                    self.given.add(tuple(path))
-                    return path
-        except (StopIteration, nx.NetworkXNoPath):
-            return None
+            except (StopIteration, nx.NetworkXNoPath, nx.NodeNotFound):
+                return None
+            if tuple(path) in self.given:
+                continue
+            lazy = [(u, v) for u, v in zip(path[:-1], path[1:], strict=True) if "lazy" in G[u][v]]
+            if lazy and self._check is not None:
+                # Lazy Yen: the path's unchecked edges are checked; a removed edge or a raised
+                # weight changes the order of the paths, so the iteration restarts (the paths
+                # already given are skipped). A path returned has only checked edges and is
+                # the cheapest not given yet, as Yen on the fully checked graph would give.
+                self._check(lazy)
+                self.unchecked = sum(1 for _, _, lz in G.edges(data="lazy") if lz is not None)
+                self._it = None
+                continue
+            self.given.add(tuple(path))
+            return path
 
 
 @dataclass(eq=False)
@@ -222,14 +234,19 @@ class ObjectPoseResult:
 
     def edges_through(self, keys: set[tuple]) -> list[tuple[Any, Any]]:
         """The graph edges whose connection has a primitive with a :func:`motion_key` in
-        ``keys``."""
+        ``keys`` (an unchecked edge: one of its options has), without checking any edge."""
         if not keys:
             return []
-        return [
-            (u, v)
-            for u, v, conn in self.graph.edges(data="connection")
-            if any(primitive_key(p) in keys for p in conn.primitives)
-        ]
+        out = []
+        for u, v, d in self._graph.edges(data=True):
+            if "connection" in d:
+                prims = d["connection"].primitives
+            else:  # unchecked: any of its options could be the connection
+                prims = [p for option in d["lazy"][1] for p, _, _ in option]
+                prims += [p.reversed() for p in prims]
+            if any(primitive_key(p) in keys for p in prims):
+                out.append((u, v))
+        return out
 
     def resample(self, seed: int) -> ObjectPoseResult:
         """A new OPG for the same contact path and settings, sampled with ``seed``."""

@@ -34,6 +34,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--combined-cap", type=float, default=300.0, metavar="S", help="seconds per Table II cell"
     )
     p.add_argument("--quick", action="store_true", help="one cell per table (a smoke run)")
+    p.add_argument(
+        "--family",
+        action="store_true",
+        help="the family benchmark instead: every task of 'hierplan family' planned at the "
+        "defaults (docs/benchmarks.md, section 'family')",
+    )
+    p.add_argument(
+        "--count", type=int, default=40, help="tasks of the family benchmark (default: 40)"
+    )
 
 
 def run_cli(args: argparse.Namespace, command: str | None = None) -> int:
@@ -45,6 +54,14 @@ def run_cli(args: argparse.Namespace, command: str | None = None) -> int:
         return 2
     out = None if args.no_write else (args.out or models.parent / "docs" / "benchmarks.md")
     cmd = command if command is not None else "hierplan bench " + " ".join(sys.argv[2:])
+    if getattr(args, "family", False):
+        from hierplan.bench.family import run_family
+
+        if args.count < 1:
+            print(f"--count must be >= 1, got {args.count}", file=sys.stderr)
+            return 2
+        run_family(args.count, args.seed, out, cmd.strip())
+        return 0
     cfg = BenchConfig(
         models=models,
         seed=args.seed,

@@ -19,8 +19,11 @@ from hierplan.bench.check import validity
 from hierplan.bench.config import BenchConfig
 from hierplan.bench.machine import machine_description
 from hierplan.bench.paper import PAPER_IA, PAPER_IB, PAPER_II, PAPER_IIIA, PAPER_IIIB
-from hierplan.bench.report import Report, Steps
+from hierplan.bench.report import Report, Steps, kept_sections
 from hierplan.bench.tables import speed_targets, table_2, table_a, table_b
+
+EXTRA_SECTIONS = ("family", "clutter")
+"""Sections of the file other benchmarks write, kept when the paper's tables are rewritten."""
 
 
 def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
@@ -248,6 +251,9 @@ def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
 def _finish(cfg: BenchConfig, rep: Report, t_start: float) -> str:
     rep.text(f"Whole benchmark: {time.perf_counter() - t_start:.0f} s.")
     doc = "\n\n".join(rep.sections) + "\n"
+    kept = kept_sections(cfg.out, EXTRA_SECTIONS)  # e.g. the family benchmark's
+    if kept:
+        doc += "\n" + kept
     if cfg.out is not None:
         from hierplan.io import write_atomic
 

@@ -8,6 +8,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 
@@ -58,3 +59,34 @@ class Steps:
     def __call__(self, what: str) -> None:
         self.k += 1
         print(f"[{self.k:3d}] {time.perf_counter() - self.t0:8.1f} s  {what}", file=sys.stderr)
+
+
+def replace_section(path: Path, name: str, text: str) -> None:
+    """Writes ``text`` into the Markdown file ``path`` between the markers of section ``name``
+    (``<!-- name:begin -->`` / ``<!-- name:end -->``), replacing what was there, or appending it;
+    the rest of the file is kept. Atomic."""
+    from hierplan.io import write_atomic
+
+    begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+    block = f"{begin}\n{text.strip()}\n{end}\n"
+    old = path.read_text(encoding="utf-8") if path.is_file() else ""
+    if begin in old and end in old:
+        head, rest = old.split(begin, 1)
+        new = head + block + rest.split(end, 1)[1].lstrip("\n")
+    else:
+        new = (old.rstrip("\n") + "\n\n" if old.strip() else "") + block
+    write_atomic(path, new)
+
+
+def kept_sections(path: Path | None, names: Sequence[str]) -> str:
+    """The marked sections ``names`` of the file at ``path`` as they stand (for a writer that
+    rewrites the rest of the file), joined; empty when there are none."""
+    if path is None or not path.is_file():
+        return ""
+    old = path.read_text(encoding="utf-8")
+    out = []
+    for name in names:
+        begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
+        if begin in old and end in old:
+            out.append(begin + old.split(begin, 1)[1].split(end, 1)[0] + end + "\n")
+    return "\n".join(out)

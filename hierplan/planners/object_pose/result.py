@@ -119,19 +119,32 @@ class PathSource:
             self.avoided |= new
             self._it = None
 
+    def _weight(self) -> Any:
+        """The search weight: the edge's ``weight``, avoided edges hidden (a function, faster
+        than a restricted view of the graph)."""
+        avoided = self.avoided
+        if not avoided:
+            return "weight"
+        return lambda u, v, d: None if (u, v) in avoided else d["weight"]
+
+    def _count_unchecked(self) -> None:
+        if self.counts is not None:
+            self.unchecked = self.counts.unchecked_edges
+        else:
+            self.unchecked = sum(1 for _, _, lz in self.graph.edges(data="lazy") if lz is not None)
+
     def _lazy_first(self) -> list[Any] | None:
         G = self.graph
         while True:
-            view = nx.restricted_view(G, [], sorted(self.avoided))
             try:
-                path = nx.dijkstra_path(view, self.source, self.target, "weight")
+                path = nx.dijkstra_path(G, self.source, self.target, self._weight())
             except (nx.NetworkXNoPath, nx.NodeNotFound):
                 return None
             lazy = [(u, v) for u, v in zip(path[:-1], path[1:], strict=True) if "lazy" in G[u][v]]
             if not lazy:
                 return path
             self._check(lazy)
-            self.unchecked = sum(1 for _, _, lz in G.edges(data="lazy") if lz is not None)
+            self._count_unchecked()
 
     def next(self) -> list[Any] | None:
         if not self.given and self.unchecked and self._check is not None:
@@ -142,8 +155,7 @@ class PathSource:
         G = self.graph
         while True:
             if self._it is None:
-                view = nx.restricted_view(G, [], sorted(self.avoided))
-                self._it = nx.shortest_simple_paths(view, self.source, self.target, "weight")
+                self._it = nx.shortest_simple_paths(G, self.source, self.target, self._weight())
             try:
                 path = next(self._it)
             except (StopIteration, nx.NetworkXNoPath, nx.NodeNotFound):
@@ -157,7 +169,7 @@ class PathSource:
                 # already given are skipped). A path returned has only checked edges and is
                 # the cheapest not given yet, as Yen on the fully checked graph would give.
                 self._check(lazy)
-                self.unchecked = sum(1 for _, _, lz in G.edges(data="lazy") if lz is not None)
+                self._count_unchecked()
                 self._it = None
                 continue
             self.given.add(tuple(path))

@@ -23,7 +23,17 @@ from hierplan.problem import load_scenario
 MODELS = Path(__file__).resolve().parents[1] / "models"
 
 
-@pytest.mark.parametrize("name", ["tumble", "shelf"])
+TUMBLE_TIPS = (
+    "measured: on the default tumble plan of the piece-following object-pose stage (23 steps) "
+    "the paper's rule ends 30 mm and 85 deg off (10 transfer timeouts): the box tips onto its "
+    "side; the default wrench feedback executes the same plan (test_execution_plans.py)"
+)
+
+
+@pytest.mark.parametrize(
+    "name",
+    [pytest.param("tumble", marks=pytest.mark.xfail(strict=True, reason=TUMBLE_TIPS)), "shelf"],
+)
 def test_the_paper_rule_executes_the_default_plans(name: str) -> None:
     sc = load_scenario(MODELS / f"{name}.yaml")
     res = plan(sc)

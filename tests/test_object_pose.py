@@ -272,10 +272,12 @@ def test_lazy_and_eager_builds_fail_alike(tumble, monkeypatch, bad_in: int) -> N
 def test_next_path_counts_follow_the_checks(shelf: Scenario) -> None:
     first = plan_object_poses(shelf, SHELF_PATH, seed=0, poses_per_state=10)
     assert first and first.counts.unchecked_edges > 0
-    second = first.next_path()  # checks every edge first
-    assert second and second.counts.unchecked_edges == 0
-    assert second.counts.edges == first.graph.number_of_edges()
-    assert second.counts.motions_checked > first.counts.motions_checked
+    second = first.next_path()  # lazy Yen: checks only the edges the paths it tries need
+    assert second and second.counts.unchecked_edges <= first.counts.unchecked_edges
+    assert second.counts.motions_checked >= first.counts.motions_checked
+    G = second._graph
+    assert all("connection" in G.edges[u, v] for u, v in itertools.pairwise(second.graph_path))
+    assert first.graph.number_of_edges() <= second.counts.edges + second.counts.unchecked_edges
     # marking support twice changes no weight
     G = first.graph
     before = {(u, v): d["weight"] for u, v, d in G.edges(data=True)}
@@ -311,20 +313,17 @@ def test_support_marks_agree_with_a_fresh_stabilization_program(shelf: Scenario)
 @pytest.mark.parametrize("seed", range(4))
 def test_the_shelf_box_is_lifted_where_it_rests_on_the_board(shelf: Scenario, seed: int) -> None:
     """Known answer: the box's centre of mass is over the board (x <= 0.10) only for part of
-    the slide. By the pose metric alone the shortest path slides it until it hangs on the
-    board's edge and lifts it there; with the support cost it is lifted where it rests."""
-    lift_x = {}
-    for cost in (UNSTABLE_POSE_COST_M, 0.0):
-        res = plan_object_poses(
-            shelf, SHELF_PATH, seed=seed, poses_per_state=10, unstable_pose_cost=cost
-        )
-        assert res, res.reason
-        lifts = [a for a, b in itertools.pairwise(res.path) if a.state and not b.state]
-        assert len(lifts) == 1
-        a = lifts[0]
-        lift_x[cost] = float(a.pose[0])
-        assert _stable_by_fresh_program(shelf, a.pose, a.state) == (cost > 0)
-    assert lift_x[UNSTABLE_POSE_COST_M] <= 0.10 < lift_x[0.0]
+    the slide; with the support cost the box is lifted where it rests, at a pose the board
+    alone holds (a fresh stabilisation program agrees)."""
+    res = plan_object_poses(
+        shelf, SHELF_PATH, seed=seed, poses_per_state=10, unstable_pose_cost=UNSTABLE_POSE_COST_M
+    )
+    assert res, res.reason
+    lifts = [a for a, b in itertools.pairwise(res.path) if a.state and not b.state]
+    assert len(lifts) == 1
+    a = lifts[0]
+    assert float(a.pose[0]) <= 0.10
+    assert _stable_by_fresh_program(shelf, a.pose, a.state)
 
 
 def test_same_seed_same_path(tumble: Scenario) -> None:

@@ -122,7 +122,7 @@ obstacles:
      friction: 0.5}}
   - {{name: high, vertices: [[0.60, 0.25], [1.00, 0.25], [1.00, 0.30], [0.60, 0.30]],
      friction: 0.5}}
-robot: {{fingers: 2, friction: {finger_friction}, max_force: 10.0}}
+robot: {{fingers: 2, friction: {finger_friction}, max_force: 4.5}}
 start: [0.0, 0.05, 0.0]
 goal: [0.80, 0.35, 0.0]
 planner: {{poses_per_state: 2, surface_discretization: 12, time_limit_s: 120, prehensile: true}}
@@ -158,12 +158,14 @@ def test_max_force_too_small_to_push(tmp_path):
 
 
 def test_finger_friction_too_low_to_lift(tmp_path):
-    # a grasp holds 0.5 kg only if 2 mu f_n >= m g: with mu = 0.1 and f_n <= 10 N it cannot,
-    # so no pose of the free state is stabilisable and the box never leaves the low table
+    # A side grasp holds 0.5 kg only if 2 mu f_n >= m g: with mu = 0.1 and |f| <= 4.5 N it
+    # cannot, and one finger under the box (the box tipped over the table's edge to reach its
+    # bottom) cannot push up m g = 4.9 N either, so no pose of the free state can be held and
+    # the object-pose stage finds no lift from the low table (its free-state poses must be
+    # graspable). With 10 N the planner does find that tip-and-hold-from-below plan.
     _, d = _no_plan(tmp_path, LIFT.format(finger_friction=0.1), "--max-contact-paths", "20")
-    assert d["failure"]["stage"] == "robot_contact"
-    assert "no finger set is stabilisable" in d["failure"]["reason"]
-    assert "free" in d["failure"]["reason"]
+    assert d["failure"]["stage"] == "object_pose"
+    assert "to state 1 (free)" in d["failure"]["reason"]
     # with the scenario's usual finger friction the same problem has a plan
     path = _write(tmp_path / "grip.yaml", LIFT.format(finger_friction=0.8))
     code, ok, _ = _plan_cli(path, tmp_path / "grip", "--quiet")
@@ -241,19 +243,17 @@ def test_tumble_follows_a_realisable_contact_path_without_backtracking(tumble_ru
     assert stages[:2] == ["object_contact", "object_pose"] and stages[-1] == "robot_contact"
 
 
-def test_shelf_skips_pose_paths_through_a_motion_no_fingers_realise(shelf_run):
+def test_shelf_does_not_lift_the_box_where_no_grasp_holds_it(shelf_run):
     _, _, d, _ = shelf_run
-    st = d["stats"]
-    # The first contact path grasps the box straight out of its slot: the robot-contact stage
-    # finds no finger set for that lift, once; the resampled pose graphs lift the box from the
-    # same corner pose the same way, so their pose paths are skipped without another run.
-    first = [a for a in d["attempts"] if a["contact_path"] == 0]
-    rc = [a for a in first if a["stage"] == "robot_contact"]
-    assert len(rc) == 1 and not rc[0]["ok"]
-    assert "no finger set is stabilisable at both poses" in rc[0]["reason"]
-    assert st["robot_contact"]["pose_paths_skipped"] >= 1
-    assert len([a for a in first if a["stage"] == "object_pose"]) == 3  # the graph, 2 resamples
+    # The first contact path lifts the box straight out of its slot, where the upper board and
+    # the wall leave no two finger points that hold it: free-state poses must be graspable, so
+    # the object-pose stage finds no lift there (no robot-contact run is spent on it) and the
+    # next contact path slides the box out first.
+    first = [a for a in d["attempts"] if a["contact_path"] == 0 and a["stage"] != "object_contact"]
+    assert first and all(a["stage"] == "object_pose" and not a["ok"] for a in first)
+    assert "to state 1 (free)" in first[0]["reason"]
     assert d["attempts"][-1]["ok"] and d["attempts"][-1]["contact_path"] == 1
+    assert d["attempts"][-1]["stage"] == "robot_contact"
 
 
 def test_paper_bfs_contact_search_also_plans_tumble():

@@ -48,6 +48,7 @@ from hierplan.planners.run import (
     contact_paths,
     contact_search_tally,
     keep_failure,
+    no_path_tried,
     path_text,
     plan_params,
     pose_stage_failed,
@@ -342,7 +343,7 @@ def plan_combined(
             )
             run.backtracks += 1
     if last_failure is None:
-        last_failure = Failure("object_pose", "no contact-state path was tried")
+        last_failure = Failure("object_pose", no_path_tried(run))
     if run.clock.expired():
         return _timeout(run, last_failure.stage, last_path, oc, last_op, extra())
     return run.result(PlanStatus.NO_PLAN, last_failure, last_path, oc, last_op, None, extra())

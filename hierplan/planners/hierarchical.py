@@ -75,6 +75,7 @@ from hierplan.planners.run import (
     contact_paths,
     contact_search_tally,
     keep_failure,
+    no_path_tried,
     path_text,
     plan_params,
     pose_stage_failed,
@@ -310,7 +311,7 @@ def plan_hierarchical(
         if bt.prune_failed_prefixes and 0 <= rc_fail_layer < len(cpath) - 1:
             banned.add(tuple(cpath[: rc_fail_layer + 1]))
     if last_failure is None:
-        last_failure = Failure("object_pose", "no contact-state path was tried")
+        last_failure = Failure("object_pose", no_path_tried(run))
     if run.clock.expired():
         return timeout_result(run, last_failure.stage, last_path, oc, last_op, last_rc)
     tried = (

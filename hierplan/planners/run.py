@@ -74,6 +74,7 @@ class Run:
         self.attempts_total = 0
         self.backtracks = 0
         self.started: dict[str, int] = {}
+        self.ungraspable_paths = 0  # contact paths through the free state, skipped
 
     def start(self, stage: str, message: str) -> None:
         self.started[stage] = self.started.get(stage, 0) + 1
@@ -274,7 +275,12 @@ def contact_paths(
         yield list(contact_path), Guidance()
         return
     free = oc.transitions.free if oc.transitions is not None else None
+    grasp = graspable(run.scenario)
+    never = grasp is not None and grasp.closing_pairs == 0  # type: ignore[attr-defined]
     for pieces in oc.piece_paths(banned, banned_edges, run.clock.expired):
+        if never and any(not p.state for p in pieces):
+            run.ungraspable_paths += 1  # the robot can hold the object nowhere: skip
+            continue
         if free is None:
             from hierplan.planners.object_contact import free_intervals
 
@@ -325,7 +331,8 @@ class Guidance:
 def graspable(scenario: Scenario) -> Callable[[Any], bool] | None:
     """A test of whether the robot can hold the object alone at a pose: some two of the
     surface points (the robot-contact stage's discretisation) are accessible there (their
-    finger discs clear of every obstacle) and force-close with the finger friction, which
+    finger discs clear of every obstacle), hold the object against gravity with forces within
+    ``max_force`` (eqs. 1-2, fingers only), and force-close with the finger friction, which
     every prehensile move needs (paper II: "for any stable set of robot contacts, ... possibly
     subject to additional constraints such as force closure"). Force closure does not depend on
     the pose: the closing pairs are found once. ``None`` (no test) for more than two fingers,
@@ -355,10 +362,43 @@ def graspable(scenario: Scenario) -> Callable[[Any], bool] | None:
         if is_force_closure(p_O[[a, b]], -n_O[[a, b]], mu, poly.radius)
     ]
 
-    def test(X: Any) -> bool:
-        ok = accessible_points(scenario, X, FREE, points)
-        return any(ok[a] and ok[b] for a, b in pairs)
+    from hierplan.geometry import rotate_vectors
+    from hierplan.programs.force_feasibility import ForceFeasibilitySolver, finger_contact
 
+    solver = ForceFeasibilitySolver()
+    holding: dict[float, list[tuple[int, int]]] = {}
+
+    def holds(theta: float) -> list[tuple[int, int]]:
+        """The closing pairs that hold the object against gravity within ``max_force`` at
+        orientation ``theta`` (eqs. 1-2 with two fingers and no environment; the answer does
+        not depend on the position)."""
+        key = round(theta % (2.0 * np.pi), 6)
+        if key not in holding:
+            R_p = rotate_vectors(theta, p_O)
+            R_n = rotate_vectors(theta, -n_O)
+            out = []
+            for a, b in pairs:
+                contacts = [finger_contact(f"f{k}", R_p[k], R_n[k], mu) for k in (a, b)]
+                sol = solver.stabilize(
+                    contacts,
+                    scenario.object.mass,
+                    scenario.gravity,
+                    np.zeros(2),
+                    scenario.robot.max_force,
+                )
+                if sol.feasible:
+                    out.append((a, b))
+            holding[key] = out
+        return holding[key]
+
+    def test(X: Any) -> bool:
+        if not pairs:
+            return False
+        ok = accessible_points(scenario, X, FREE, points)
+        reach = [(a, b) for a, b in pairs if ok[a] and ok[b]]
+        return bool(reach) and bool(set(reach) & set(holds(float(X[2]))))
+
+    test.closing_pairs = len(pairs)  # type: ignore[attr-defined]
     return test
 
 
@@ -448,6 +488,18 @@ def contact_search_tally(run: Run, oc: ObjectContactResult | None, witness_s0: f
     t.time_s = oc.time_s + (0.0 if w is None else w.time_s - witness_s0)
     if w is not None:
         t.extra.update(edges_checked=w.checked, edges_witnessed=w.found)
+
+
+def no_path_tried(run: Run) -> str:
+    """Why no contact path reached the object-pose stage."""
+    if run.ungraspable_paths:
+        r = run.scenario.robot
+        return (
+            f"every contact-state path passes through the free state, where the robot cannot "
+            f"hold the object: no two surface points force-close with finger friction "
+            f"{r.friction:g} ({run.ungraspable_paths} path(s) skipped)"
+        )
+    return "no contact-state path was tried"
 
 
 def keep_failure(current: Failure | None, new: Failure) -> Failure:

@@ -24,7 +24,8 @@ contact (:mod:`.extraction`).
 
 Files, bottom to top: ``primitives`` (primitives, connections, pose nodes, the pose metric),
 ``pc_geometry``, ``state_oracle``, ``checking``, ``transitions``, ``extraction``, ``result``
-(status, counts, result, lazy path source), ``graph`` (the builder, support costs), ``search``
+(status, counts, result, lazy path source), ``graph`` (the builder), ``support`` (support
+costs), ``search``
 (:func:`plan_object_poses`, :func:`plan_over_contact_paths`).
 """
 
@@ -37,10 +38,8 @@ from hierplan.planners.object_pose.checking import (
 from hierplan.planners.object_pose.extraction import extract_path
 from hierplan.planners.object_pose.graph import (
     DUPLICATE_TOL,
-    UNSTABLE_POSE_COST_M,
     ZIGZAG_GAP_FRACTION,
     ZIGZAG_MAX_STEPS,
-    support_costs,
 )
 from hierplan.planners.object_pose.pc_geometry import (
     family_pose,
@@ -71,6 +70,7 @@ from hierplan.planners.object_pose.search import (
     plan_over_contact_paths,
 )
 from hierplan.planners.object_pose.state_oracle import StateOracle
+from hierplan.planners.object_pose.support import UNSTABLE_POSE_COST_M, support_costs
 from hierplan.planners.object_pose.transitions import BREAK_TRAVELS, Transitions
 
 __all__ = [

@@ -28,7 +28,7 @@ from hierplan.planners.object_pose.pc_geometry import pc_gaps
 from hierplan.planners.object_pose.primitives import Connection, PoseNode, primitive_key
 from hierplan.scenario import Scenario
 
-MAX_ROTATION_STEP_RAD = math.radians(30.0)
+MAX_ROTATION_STEP_RAD = math.radians(60.0)
 """Longest rotation within one contact state made as one motion of the pose path."""
 
 

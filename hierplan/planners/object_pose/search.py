@@ -2,7 +2,7 @@
 
 :func:`plan_object_poses` checks the contact path, builds the object-pose graph along it
 (:class:`~hierplan.planners.object_pose.graph.OPGBuilder`), marks the poses the environment
-alone cannot hold (:func:`~hierplan.planners.object_pose.graph.support_costs`) and searches it
+alone cannot hold (:func:`~hierplan.planners.object_pose.support.support_costs`) and searches it
 for a pose path from the start to the goal pose: ``networkx`` shortest path (Yen's
 ``shortest_simple_paths`` for the next ones) with the pose metric of
 :func:`~hierplan.planners.object_pose.primitives.motion_cost`, the in-layer edges checked lazily
@@ -22,10 +22,8 @@ import networkx as nx
 from hierplan.contacts import ContactState, PrincipalContact, state_contains, state_to_str
 from hierplan.geometry import Pose
 from hierplan.planners.object_pose.graph import (
-    UNSTABLE_POSE_COST_M,
     OPGBuilder,
     OPGTimeoutError,
-    support_costs,
 )
 from hierplan.planners.object_pose.primitives import Connection
 from hierplan.planners.object_pose.result import (
@@ -34,6 +32,7 @@ from hierplan.planners.object_pose.result import (
     PathSource,
     replace_path,
 )
+from hierplan.planners.object_pose.support import UNSTABLE_POSE_COST_M, support_costs
 from hierplan.programs.geometric_validity import ValidityChecker, realizes
 from hierplan.scenario import Scenario
 

@@ -97,7 +97,7 @@ def _validate_arguments(p: argparse.ArgumentParser) -> None:
     _validate_arguments,
 )
 def cmd_validate(args: argparse.Namespace) -> int:
-    from hierplan.problem import load_scenario
+    from hierplan.problem import describe_projection, load_scenario
     from hierplan.scenario import ScenarioError
 
     failed = False
@@ -108,6 +108,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
             failed = True
             _err(*(str(p) for p in exc.problems))
         else:
+            for moved in s.projections:
+                print(f"{path}: note: {describe_projection(s, moved)}")
             print(f"{path}: ok ({s.name}: {len(s.obstacles)} obstacles, {s.object.polygon.n}-gon)")
     return EXIT_BAD_INPUT if failed else EXIT_OK
 

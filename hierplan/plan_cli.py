@@ -32,10 +32,10 @@ def run_check(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from hierplan.plan_file import PlanFileError, read_plan
-    from hierplan.problem import load_scenario
+    from hierplan.problem import load_scenario, project_start_goal
     from hierplan.validate_plan import Tolerances, validate_plan
 
-    scenario = load_scenario(args.scenario, check_physics=False)
+    scenario = project_start_goal(load_scenario(args.scenario, check_physics=False))
     try:
         plan = read_plan(args.plan)
     except PlanFileError as exc:
@@ -132,10 +132,13 @@ def run_plan(args: argparse.Namespace) -> int:
 
     from hierplan.plan_file import write_plan
     from hierplan.planners import Backtracking, plan
-    from hierplan.problem import load_scenario
+    from hierplan.problem import describe_projection, load_scenario
     from hierplan.terminal import TerminalProgress, print_summary
 
     scenario = load_scenario(args.scenario)
+    if not args.quiet:
+        for moved in scenario.projections:
+            print(f"{args.scenario}: note: {describe_projection(scenario, moved)}", file=sys.stderr)
     backtracking = Backtracking()
     if args.max_contact_paths is not None:
         backtracking = replace(backtracking, max_contact_paths=args.max_contact_paths)

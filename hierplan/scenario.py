@@ -24,11 +24,19 @@ from typing import Any
 import numpy as np
 import yaml
 
+from hierplan.bounded_yaml import BoundedLoader, InputLimitError, read_bounded_text
 from hierplan.contacts import ContactState, PrincipalContact
 from hierplan.geometry import ConvexPolygon, Feature, Pose, polygon_validity_reason
 
 NAME_PATTERN = re.compile(r"^[a-z0-9_-]+$")
 OBSTACLE_NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]+$")
+
+# Limits (docs/scenarios.md): a hostile or mistaken file is refused before anything walks it.
+MAX_FILE_BYTES = 1_000_000  # the largest file, in bytes
+MAX_YAML_NODES = 20_000  # YAML nodes (scalars, lists, mappings) with the aliases expanded
+MAX_YAML_DEPTH = 32  # the deepest nesting of lists and mappings
+MAX_POLYGON_VERTICES = 100  # vertices of one polygon (the object or an obstacle)
+MAX_OBSTACLES = 100  # obstacles of one scenario
 
 
 @dataclass(frozen=True)
@@ -131,6 +139,23 @@ class PlannerParams:
 
 
 @dataclass(frozen=True)
+class PoseProjection:
+    """A start or goal pose that loading moved onto its contacts (:mod:`hierplan.problem`).
+
+    Attributes:
+        field: ``"start"`` or ``"goal"``.
+        typed: the pose as the file gives it (the scenario's ``start`` or ``goal`` is the
+            projected pose).
+        distance: how far it moved in the pose metric, ``sqrt(dx^2 + dy^2 + (r dtheta)^2)``
+            (m, with ``r`` the object's radius).
+    """
+
+    field: str
+    typed: tuple[float, float, float]
+    distance: float
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A whole planning problem.
 
@@ -146,6 +171,8 @@ class Scenario:
         seeds: user-given most-constrained contact states (paper IV-A); may be empty.
         planner: planner settings.
         source: the file it was loaded from, for messages.
+        projections: the start and goal poses moved onto their contacts when loaded, with the
+            poses as typed (empty when both are as the file gives them).
     """
 
     name: str
@@ -159,6 +186,7 @@ class Scenario:
     seeds: tuple[ContactState, ...] = ()
     planner: PlannerParams = field(default_factory=PlannerParams)
     source: str = "<string>"
+    projections: tuple[PoseProjection, ...] = ()
 
     def obstacle(self, name: str) -> Obstacle:
         """The obstacle called ``name``; ``KeyError`` if there is none."""
@@ -192,17 +220,10 @@ class Scenario:
 
 # --------------------------------------------------------------------------- loading
 
+_REQUIRED_TOP_KEYS = ("name", "object", "obstacles", "robot", "start", "goal")
 _TOP_KEYS = {
-    "name": True,
-    "description": False,
-    "gravity": False,
-    "object": True,
-    "obstacles": True,
-    "robot": True,
-    "start": True,
-    "goal": True,
-    "seeds": False,
-    "planner": False,
+    k: k in _REQUIRED_TOP_KEYS
+    for k in ("name", "description", "gravity", *_REQUIRED_TOP_KEYS[1:], "seeds", "planner")
 }
 _OBJECT_KEYS = {"vertices": True, "mass": True}
 _OBSTACLE_KEYS = {"name": True, "vertices": True, "friction": True}
@@ -280,9 +301,16 @@ class _Checker:
             return None
         return int(value) if integer else float(value)
 
+    def number_in(self, m: dict, key: str, where: str, **kw: Any) -> float | int | None:
+        """:meth:`number` of ``m[key]``; ``None`` when the key is missing (reported already)."""
+        return self.number(m[key], where, **kw) if key in m else None
+
     def polygon(self, value: Any, where: str) -> ConvexPolygon | None:
         if not isinstance(value, list):
             self.add(where, f"must be a list of [x, y] pairs, got {_kind(value)}")
+            return None
+        if len(value) > MAX_POLYGON_VERTICES:
+            self.add(where, f"has {len(value)} vertices, more than {MAX_POLYGON_VERTICES}")
             return None
         pts = []
         for i, p in enumerate(value):
@@ -382,11 +410,7 @@ def parse_scenario(data: Any, file: str = "<string>") -> Scenario:
         o = ck.mapping(top["object"], "object", _OBJECT_KEYS)
         if o is not None:
             poly = ck.polygon(o["vertices"], "object.vertices") if "vertices" in o else None
-            mass = (
-                ck.number(o["mass"], "object.mass", low=0.0, low_inclusive=False)
-                if "mass" in o
-                else None
-            )
+            mass = ck.number_in(o, "mass", "object.mass", low=0.0, low_inclusive=False)
             if poly is not None and not _origin_inside(poly):
                 ck.add("object.vertices", "the origin (centre of mass) must lie inside the object")
             if poly is not None and mass is not None:
@@ -398,8 +422,10 @@ def parse_scenario(data: Any, file: str = "<string>") -> Scenario:
         lst = top["obstacles"]
         if not isinstance(lst, list) or not lst:
             ck.add("obstacles", f"must be a non-empty list of obstacles, got {_kind(lst)}")
+        elif len(lst) > MAX_OBSTACLES:
+            ck.add("obstacles", f"has {len(lst)} obstacles, more than {MAX_OBSTACLES}")
+            declared.update(str(o.get("name")) for o in lst if isinstance(o, dict))  # for seeds
         else:
-            seen = declared
             for i, item in enumerate(lst):
                 w = f"obstacles[{i}]"
                 m = ck.mapping(item, w, _OBSTACLE_KEYS)
@@ -410,11 +436,11 @@ def parse_scenario(data: Any, file: str = "<string>") -> Scenario:
                     if not isinstance(oname, str) or not OBSTACLE_NAME_PATTERN.fullmatch(oname):
                         ck.add(f"{w}.name", f"must match [A-Za-z0-9_-]+, got {oname!r}")
                         oname = None
-                    elif oname in seen:
+                    elif oname in declared:
                         ck.add(f"{w}.name", f"duplicate obstacle name {oname!r}")
                         oname = None
                     else:
-                        seen.add(oname)
+                        declared.add(oname)
                 poly = ck.polygon(m["vertices"], f"{w}.vertices") if "vertices" in m else None
                 mu = ck.number(m["friction"], f"{w}.friction", low=0.0) if "friction" in m else None
                 if oname is not None and poly is not None and mu is not None:
@@ -424,17 +450,9 @@ def parse_scenario(data: Any, file: str = "<string>") -> Scenario:
     if "robot" in top:
         r = ck.mapping(top["robot"], "robot", _ROBOT_KEYS)
         if r is not None:
-            fingers = (
-                ck.number(r["fingers"], "robot.fingers", integer=True, low=1, high=4)
-                if "fingers" in r
-                else None
-            )
+            fingers = ck.number_in(r, "fingers", "robot.fingers", integer=True, low=1, high=4)
             mu = ck.number(r["friction"], "robot.friction", low=0.0) if "friction" in r else None
-            fmax = (
-                ck.number(r["max_force"], "robot.max_force", low=0.0, low_inclusive=False)
-                if "max_force" in r
-                else None
-            )
+            fmax = ck.number_in(r, "max_force", "robot.max_force", low=0.0, low_inclusive=False)
             if None not in (fingers, mu, fmax):
                 robot = RobotSpec(int(fingers), float(mu), float(fmax))
 
@@ -539,39 +557,41 @@ def read_scenario(path: str | Path) -> Scenario:
     and goal: :func:`hierplan.problem.load_scenario` adds those).
 
     Raises:
-        ScenarioError: for an unreadable file, YAML syntax errors (with the line) and every
+        ScenarioError: for an unreadable file, one larger than :data:`MAX_FILE_BYTES`, YAML
+            syntax errors (with the line), documents past the YAML limits and every
             field-level problem.
     """
     path = Path(path)
     file = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_bounded_text(path, MAX_FILE_BYTES)
     except FileNotFoundError:
         raise ScenarioError([Problem(file, "", "no such file")]) from None
+    except InputLimitError as exc:
+        raise ScenarioError([Problem(file, "", exc.message)]) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError([Problem(file, "", f"cannot read the file: {exc}")]) from None
     return read_scenario_text(text, file)
 
 
-class _Loader(yaml.SafeLoader):
-    """PyYAML's safe loader, also reading ``1e-3`` and ``2E5`` as floats (as YAML 1.2 does).
+class _Loader(BoundedLoader):
+    """The bounded safe loader with the limits :data:`MAX_YAML_NODES` and :data:`MAX_YAML_DEPTH`."""
 
-    PyYAML follows YAML 1.1, where a float needs a dot and a signed exponent, so ``1e-3`` would
-    be the string ``"1e-3"``.
-    """
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."),
-)
+    max_nodes = MAX_YAML_NODES
+    max_depth = MAX_YAML_DEPTH
 
 
 def read_scenario_text(text: str, file: str = "<string>") -> Scenario:
-    """Parses a scenario from YAML text and validates its format and fields."""
+    """Parses a scenario from YAML text and validates its format and fields.
+
+    Text longer than :data:`MAX_FILE_BYTES` (in UTF-8) is refused, as a file would be.
+    """
+    if len(text.encode("utf-8", "surrogatepass")) > MAX_FILE_BYTES:
+        raise ScenarioError([Problem(file, "", f"the text is larger than {MAX_FILE_BYTES} bytes")])
     try:
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    except InputLimitError as exc:
+        raise ScenarioError([Problem(file, exc.where, f"refused: {exc.message}")]) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""

@@ -70,7 +70,7 @@ def test_broken_scenario_reports_its_problems(name):
 
 def test_physics_faults_need_the_physics_check():
     # Without the collision and stability checks these files are well-formed.
-    for name in ("start_penetrating", "goal_on_corner", "goal_floating"):
+    for name in ("start_penetrating", "goal_on_corner", "goal_floating", "start_in_a_tight_slot"):
         s = load_scenario(BROKEN / f"{name}.yaml", check_physics=False)
         assert isinstance(s, Scenario) and s.name == "corpus"
 

@@ -1,0 +1,43 @@
+# The paper's tumble (models/tumble.yaml) with its poses turned by 0.05 degrees: the start
+# stands on the table at +0.05 deg (one bottom corner 0.07 mm into the table, the other above
+# it), the goal lies on its side at -90.05 deg and 0.1 mm too low. Both are edge-edge contacts
+# with the table within the contact tolerance: they are projected.
+name: tumble-tilted
+gravity: 9.81
+object:
+  vertices: [[-0.08, -0.10], [0.08, -0.10], [0.08, 0.10], [-0.08, 0.10]]
+  mass: 1.0
+obstacles:
+  - name: table
+    vertices: [[-0.40, -0.05], [0.80, -0.05], [0.80, 0.0], [-0.40, 0.0]]
+    friction: 0.5
+  - name: block
+    vertices: [[0.205, 0.0], [0.305, 0.0], [0.305, 0.04], [0.205, 0.04]]
+    friction: 0.5
+robot:
+  fingers: 2
+  friction: 0.8
+  max_force: 20.0
+start: [0.0, 0.10, 0.000873]
+goal: [0.50, 0.0799, -1.571669]
+seeds:
+  # Box in the corner of table and block (standing, right side against the block's left face).
+  - - {obstacle: table, object: e0, fixed: e2}
+    - {obstacle: block, object: e1, fixed: e3}
+  # Box pivoting on its bottom-right corner, leaning on the block's top-left corner.
+  - - {obstacle: table, object: v1, fixed: e2}
+    - {obstacle: block, object: e1, fixed: v3}
+  # Box lying on its right side on top of the block.
+  - - {obstacle: block, object: e1, fixed: e2}
+  # Box leaning on the block's top-right corner, its far corner on the table.
+  - - {obstacle: table, object: v2, fixed: e2}
+    - {obstacle: block, object: e1, fixed: v2}
+  # Box lying on its right side on the table against the block's right face.
+  - - {obstacle: table, object: e1, fixed: e2}
+    - {obstacle: block, object: e0, fixed: e1}
+planner:
+  poses_per_state: 5
+  surface_discretization: 12
+  random_seed: 0
+  time_limit_s: 600
+  prehensile: false

@@ -24,7 +24,18 @@ def detect_contact_state(scenario: Scenario, X_WO: Pose, tol: float | None = Non
     tol = scenario.planner.contact_tolerance if tol is None else tol
     out: set[PrincipalContact] = set()
     poly = scenario.object.polygon
-    for o in scenario.obstacles:
+    # detect_pcs's own bounding-box reject, for every obstacle at once (the same comparisons).
+    V = poly.at(X_WO)
+    boxes = scenario.obstacle_bounds.boxes
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    near = ~(
+        (lo[0] > boxes[:, 2] + tol)
+        | (boxes[:, 0] > hi[0] + tol)
+        | (lo[1] > boxes[:, 3] + tol)
+        | (boxes[:, 1] > hi[1] + tol)
+    )
+    for j in np.nonzero(near)[0]:
+        o = scenario.obstacles[j]
         out |= detect_pcs(poly, o.name, o.polygon, X_WO, tol)
     return frozenset(out)
 

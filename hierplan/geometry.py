@@ -362,3 +362,47 @@ class ConvexPolygon:
         """The point ``s`` metres along edge ``i`` from its first vertex (object frame)."""
         a = self.vertices[i]
         return a + self.edge_vectors[i] * (s / self.edge_lengths[i])
+
+
+@dataclass(frozen=True, eq=False)
+class PolygonBounds:
+    """Bounding boxes and circles of a sequence of polygons, as arrays (a flat spatial index).
+
+    Attributes:
+        boxes: ``(m, 4)``: ``[xmin, ymin, xmax, ymax]`` of each polygon.
+        centres: ``(m, 2)``: each polygon's centroid.
+        radii: ``(m,)``: the largest distance from the centroid to a vertex.
+
+    >>> sq = ConvexPolygon(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]))
+    >>> b = PolygonBounds.of([sq])
+    >>> lo, hi = np.array([3.0, 0.0]), np.array([4.0, 4.0])
+    >>> b.boxes.tolist(), b.box_distances(lo, hi).tolist(), b.centre_distances(lo, hi).tolist()
+    ([[0.0, 0.0, 1.0, 1.0]], [2.0], [2.5])
+    """
+
+    boxes: np.ndarray
+    centres: np.ndarray
+    radii: np.ndarray
+
+    @staticmethod
+    def of(polygons: list[ConvexPolygon] | tuple[ConvexPolygon, ...]) -> PolygonBounds:
+        boxes = np.array(
+            [[*p.vertices.min(axis=0), *p.vertices.max(axis=0)] for p in polygons]
+        ).reshape(-1, 4)
+        centres = np.array([p.centroid for p in polygons]).reshape(-1, 2)
+        radii = np.array([float(np.max(np.hypot(*(p.vertices - p.centroid).T))) for p in polygons])
+        for a in (boxes, centres, radii):
+            a.setflags(write=False)
+        return PolygonBounds(boxes, centres, radii)
+
+    def box_distances(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """``(m,)``: distance from each bounding box to the box ``[lo, hi]`` (0 if they meet)."""
+        gap = np.maximum(
+            0.0, np.maximum(self.boxes[:, :2] - hi, np.asarray(lo) - self.boxes[:, 2:])
+        )
+        return np.hypot(gap[:, 0], gap[:, 1])
+
+    def centre_distances(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """``(m,)``: distance from each centre to the box ``[lo, hi]`` (0 inside it)."""
+        gap = np.maximum(0.0, np.maximum(np.asarray(lo) - self.centres, self.centres - hi))
+        return np.hypot(gap[:, 0], gap[:, 1])

@@ -25,7 +25,13 @@ import numpy as np
 import yaml
 
 from hierplan.contacts import ContactState, PrincipalContact
-from hierplan.geometry import ConvexPolygon, Feature, Pose, polygon_validity_reason
+from hierplan.geometry import (
+    ConvexPolygon,
+    Feature,
+    PolygonBounds,
+    Pose,
+    polygon_validity_reason,
+)
 
 NAME_PATTERN = re.compile(r"^[a-z0-9_-]+$")
 OBSTACLE_NAME_PATTERN = re.compile(r"^[A-Za-z0-9_-]+$")
@@ -162,14 +168,20 @@ class Scenario:
 
     def obstacle(self, name: str) -> Obstacle:
         """The obstacle called ``name``; ``KeyError`` if there is none."""
-        for o in self.obstacles:
-            if o.name == name:
-                return o
-        raise KeyError(name)
+        return self._obstacles_by_name[name]
+
+    @cached_property
+    def _obstacles_by_name(self) -> dict[str, Obstacle]:
+        return {o.name: o for o in reversed(self.obstacles)}  # the first of a name wins
 
     @cached_property
     def obstacle_polygons(self) -> dict[str, ConvexPolygon]:
         return {o.name: o.polygon for o in self.obstacles}
+
+    @cached_property
+    def obstacle_bounds(self) -> PolygonBounds:
+        """Bounding boxes and circles of the obstacles, in scenario order."""
+        return PolygonBounds.of([o.polygon for o in self.obstacles])
 
     @cached_property
     def friction(self) -> dict[str, float]:

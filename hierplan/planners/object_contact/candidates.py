@@ -281,15 +281,26 @@ def separation_distances(
 def separations(scenario: Scenario, X: np.ndarray, clear: float = 0.0) -> np.ndarray:
     """``(K, obstacles)``: :func:`separation_distances` from each obstacle (scenario order).
 
-    Where the bounding circles of the object and an obstacle are more than ``clear`` apart, the
-    gap between the circles (a lower bound of the separation) stands in for it.
+    Where the bounding circles of the object and an obstacle are more than ``clear`` apart, a
+    value above ``clear`` stands in for it: the gap between the circles or, for an obstacle
+    whose circle is more than ``clear`` from the circle of the object at every pose of ``X``,
+    the gap between its circle and the bounding box of the positions less the object's radius
+    (no larger than any of those gaps). Callers compare with thresholds up to ``clear``
+    only, so the stand-ins decide nothing; the second one saves visiting every obstacle of a
+    cluttered scene for every batch.
     """
     X = np.atleast_2d(X)
     poly = scenario.object.polygon
+    bounds = scenario.obstacle_bounds
     out = np.empty((len(X), len(scenario.obstacles)))
-    for j, o in enumerate(scenario.obstacles):
-        c = o.polygon.centroid
-        r = float(np.max(np.hypot(*(o.polygon.vertices - c).T)))
+    if len(X) == 0:
+        return out
+    far = bounds.centre_distances(X[:, :2].min(axis=0), X[:, :2].max(axis=0)) - poly.radius
+    far -= bounds.radii
+    out[:] = far
+    for j in np.nonzero(far <= clear)[0]:
+        o = scenario.obstacles[j]
+        c, r = bounds.centres[j], float(bounds.radii[j])
         gap = np.hypot(X[:, 0] - c[0], X[:, 1] - c[1]) - poly.radius - r
         near = gap <= clear
         out[:, j] = gap

@@ -10,7 +10,6 @@ no other contains (:func:`maximal_states`).
 
 from __future__ import annotations
 
-import itertools
 import time
 from collections.abc import Sequence
 
@@ -113,6 +112,54 @@ def pair_prefilter(
     )
 
 
+class PairPrefilter:
+    """:func:`pair_prefilter` with its geometry memoised per feature pair: the same answers.
+
+    Its conditions depend on the two obstacle features (distance range, sides) and the two
+    object features (distance range) separately, so a clutter of ``n`` obstacles computes each
+    of those once instead of once per pair of PCs (their product).
+
+    Args:
+        scenario: the scenario.
+        diameter: the object's diameter (:func:`polygon_diameter`).
+    """
+
+    def __init__(self, scenario: Scenario, diameter: float) -> None:
+        self.sc = scenario
+        self.diameter = diameter
+        self.tol = scenario.planner.contact_tolerance
+        self._fixed: dict[tuple, tuple[float, float, bool]] = {}
+        self._object: dict[tuple[Feature, Feature], tuple[float, float]] = {}
+
+    def __call__(self, z1: PrincipalContact, z2: PrincipalContact) -> bool:
+        if z1.obstacle == z2.obstacle:
+            return False
+        key = (z1.obstacle, z1.fixed, z2.obstacle, z2.fixed)
+        fixed = self._fixed.get(key)
+        if fixed is None:
+            polys = self.sc.obstacle_polygons
+            F1 = _feature_points(polys[z1.obstacle], z1.fixed)
+            F2 = _feature_points(polys[z2.obstacle], z2.fixed)
+            dmin, dmax = feature_distance_range(F1, F2)
+            sides = dmin <= self.diameter + 2 * self.tol and (
+                _object_side_reaches(self.sc, z1, F2, self.tol)
+                and _object_side_reaches(self.sc, z2, F1, self.tol)
+            )
+            fixed = self._fixed[key] = (dmin, dmax, sides)
+        dmin, dmax, sides = fixed
+        if not sides:  # too far apart, or an object side out of reach
+            return False
+        obj = self._object.get((z1.object, z2.object))
+        if obj is None:
+            poly = self.sc.object.polygon
+            obj = feature_distance_range(
+                _feature_points(poly, z1.object), _feature_points(poly, z2.object)
+            )
+            self._object[(z1.object, z2.object)] = obj
+        emin, emax = obj
+        return not (emin > dmax + 2 * self.tol or dmin > emax + 2 * self.tol)
+
+
 def polygon_diameter(poly: ConvexPolygon) -> float:
     """The largest distance between two vertices."""
     V = poly.vertices
@@ -130,6 +177,27 @@ def _polygon_distance(P: ConvexPolygon, Q: ConvexPolygon) -> float:
     )
 
 
+def near_obstacle_pairs(scenario: Scenario, diameter: float) -> list[tuple[str, str]]:
+    """The pairs of obstacles closer than ``diameter``: those the object can touch together.
+
+    In the order of ``itertools.combinations`` over the scenario's obstacles. Obstacles whose
+    bounding boxes are farther apart are skipped without a test (the distance of two polygons
+    is at least that of their boxes), so a long row of blocks costs a distance test per
+    neighbour, not per pair.
+    """
+    bounds = scenario.obstacle_bounds
+    obstacles = scenario.obstacles
+    out = []
+    for i, a in enumerate(obstacles):
+        box = bounds.boxes[i]
+        close = bounds.box_distances(box[:2], box[2:]) <= diameter + 1e-9  # slack: rounding
+        for j in np.nonzero(close)[0]:
+            b = obstacles[j]
+            if j > i and _polygon_distance(a.polygon, b.polygon) <= diameter:
+                out.append((a.name, b.name))
+    return out
+
+
 def all_principal_contacts(scenario: Scenario) -> list[PrincipalContact]:
     """Every PC between the object and an obstacle, in a fixed order."""
     poly = scenario.object.polygon
@@ -142,12 +210,25 @@ def all_principal_contacts(scenario: Scenario) -> list[PrincipalContact]:
 
 
 def maximal_states(states: Sequence[ContactState], scenario: Scenario) -> list[ContactState]:
-    """The states of ``states`` that no other state of ``states`` contains (order kept)."""
+    """The states of ``states`` that no other state of ``states`` contains (order kept).
+
+    A state that contains ``s`` has a PC on every obstacle of ``s`` (a PC contains only PCs on
+    its own obstacle), so only the states touching the least-touched obstacle of ``s`` are
+    compared with it: in clutter each block appears in a few states, not in all of them.
+    """
     poly = scenario.object.polygon
     polys = scenario.obstacle_polygons
-    return [
-        s for s in states if not any(t != s and state_contains(t, s, poly, polys) for t in states)
-    ]
+    touching: dict[str, list[ContactState]] = {}
+    for t in states:
+        for name in sorted({pc.obstacle for pc in t}):
+            touching.setdefault(name, []).append(t)
+    out = []
+    for s in states:
+        names = sorted({pc.obstacle for pc in s})
+        others = min((touching[n] for n in names), key=len) if names else states
+        if not any(t != s and state_contains(t, s, poly, polys) for t in others):
+            out.append(s)
+    return out
 
 
 def automatic_seeds(validity: StateValidity, max_pcs: int = MAX_SEED_PCS) -> SeedSearch:
@@ -155,9 +236,10 @@ def automatic_seeds(validity: StateValidity, max_pcs: int = MAX_SEED_PCS) -> See
 
     1. Every PC between the object and an obstacle is tested alone, by sampling: a feature pair
        that cannot touch without penetration never yields a collision-free sample.
-    2. Valid PCs on two obstacles closer than the object's diameter are paired when
-       :func:`pair_prefilter` passes (distance, rigidity, sides); the pairs are tested
-       constructively (:meth:`StateValidity.pieces`).
+    2. Valid PCs on two obstacles closer than the object's diameter
+       (:func:`near_obstacle_pairs`) are paired when :func:`pair_prefilter` passes (distance,
+       rigidity, sides; memoised per feature pair, :class:`PairPrefilter`); the pairs are
+       tested constructively (:meth:`StateValidity.pieces`).
     3. With three or more obstacles, sets of ``k`` PCs (``k <= max_pcs``) on pairwise-near
        obstacles all of whose ``k - 1`` subsets are valid are tested with IPOPT.
     4. The seeds are the valid states found that no other valid state found contains.
@@ -179,25 +261,24 @@ def automatic_seeds(validity: StateValidity, max_pcs: int = MAX_SEED_PCS) -> See
     pcs = [next(iter(s)) for s in valid_by[1]]
 
     names = [o.name for o in sc.obstacles]
-    near = {
-        frozenset((a, b))
-        for a, b in itertools.combinations(names, 2)
-        if _polygon_distance(sc.obstacle(a).polygon, sc.obstacle(b).polygon) <= diameter
-    }
+    near = near_obstacle_pairs(sc, diameter)
+    neighbours: dict[str, set[str]] = {n: set() for n in names}
+    for a, b in near:
+        neighbours[a].add(b)
+        neighbours[b].add(a)
+    prefilter = PairPrefilter(sc, diameter)
     by_obstacle: dict[str, list[PrincipalContact]] = {n: [] for n in names}
     for pc in pcs:
         by_obstacle[pc.obstacle].append(pc)
+    counts = [len(by_obstacle[n]) for n in names]
+    candidates[2] = (sum(counts) ** 2 - sum(c * c for c in counts)) // 2  # all obstacle pairs
     pairs: list[ContactState] = []
-    candidates[2] = 0
-    for a, b in itertools.combinations(names, 2):
-        candidates[2] += len(by_obstacle[a]) * len(by_obstacle[b])
-        if frozenset((a, b)) not in near:
-            continue
+    for a, b in near:
         pairs += [
             frozenset([z1, z2])
             for z1 in by_obstacle[a]
             for z2 in by_obstacle[b]
-            if pair_prefilter(sc, z1, z2, diameter)
+            if prefilter(z1, z2)
         ]
     tested[2] = len(pairs)
     valid_by[2] = [s for s in pairs if validity.is_valid(s)]
@@ -208,15 +289,14 @@ def automatic_seeds(validity: StateValidity, max_pcs: int = MAX_SEED_PCS) -> See
             break
         cands: set[ContactState] = set()
         for s in valid_by[k - 1]:
-            used = {pc.obstacle for pc in s}
-            for pc in pcs:
-                if pc.obstacle in used or any(
-                    frozenset((pc.obstacle, o)) not in near for o in used
-                ):
-                    continue
-                t = s | {pc}
-                if all(t - {z} in prev for z in t):
-                    cands.add(t)
+            used = sorted({pc.obstacle for pc in s})
+            # obstacles near every obstacle of s (none of them is near itself)
+            common = set.intersection(*(neighbours[o] for o in used))
+            for o in sorted(common):
+                for pc in by_obstacle[o]:
+                    t = s | {pc}
+                    if all(t - {z} in prev for z in t):
+                        cands.add(t)
         ordered = sorted(cands, key=state_order_key)
         candidates[k] = tested[k] = len(ordered)
         valid_by[k] = [s for s in ordered if validity.is_valid(s)]

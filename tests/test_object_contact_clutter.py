@@ -13,14 +13,14 @@ from conftest import REPO
 
 from hierplan.contact_detection import detect_contact_state
 from hierplan.contacts import detect_pcs, less_constrained_neighbours, state_contains
-from hierplan.planners.object_contact import StateValidity, plan_object_contacts
+from hierplan.planners.object_contact import Piece, StateValidity, plan_object_contacts
 from hierplan.planners.object_contact.candidates import (
     separation_distances,
     separations,
     single_candidate_poses,
 )
 from hierplan.planners.object_contact.intervals import free_intervals
-from hierplan.planners.object_contact.pieces import piece_contains
+from hierplan.planners.object_contact.pieces import contained_piece_pairs, piece_contains
 from hierplan.planners.object_contact.seeds import (
     PairPrefilter,
     all_principal_contacts,
@@ -205,11 +205,24 @@ def test_maximal_states_index_matches_the_pairwise_comparison(four_blocks):
 # --------------------------------------------------------------------- the benchmark's tables
 
 
+@pytest.fixture(scope="module")
+def tables():
+    """``blocks -> (scenario, result)`` of the benchmark's tables, planned on first use."""
+    cache = {}
+
+    def get(blocks):
+        if blocks not in cache:
+            sc = BENCH["clutter_scenario"](blocks)
+            cache[blocks] = sc, plan_object_contacts(sc, seed=0)
+        return cache[blocks]
+
+    return get
+
+
 @pytest.mark.parametrize("blocks", [1, 4])
-def test_a_table_with_low_blocks_has_a_contact_path_to_the_goal_piece(blocks):
-    sc = BENCH["clutter_scenario"](blocks)
+def test_a_table_with_low_blocks_has_a_contact_path_to_the_goal_piece(tables, blocks):
+    sc, r = tables(blocks)
     assert not sc.seeds and sc.planner.prehensile and len(sc.obstacles) == blocks + 1
-    r = plan_object_contacts(sc, seed=0)
     assert r and r.seed_source == "automatic"
     assert r.path_pieces[0] == r.start_piece and r.path_pieces[-1] == r.goal_piece
     assert r.goal_piece.state == detect_contact_state(sc, sc.X_WO_goal)
@@ -217,3 +230,19 @@ def test_a_table_with_low_blocks_has_a_contact_path_to_the_goal_piece(blocks):
     for p, q in itertools.pairwise(r.path_pieces):
         assert piece_contains(p, q, sc, free) or piece_contains(q, p, sc, free)
     assert r.states_valid > 60 * blocks  # the blocks were explored, not only the carry
+
+
+def test_piece_edges_looked_up_by_interval_are_those_of_every_pair(tables):
+    sc, r = tables(4)
+    free = free_intervals(sc)
+    pieces = {}
+    for p in sorted(r.piece_graph.nodes, key=Piece.sort_key):
+        pieces.setdefault(p.state, []).append(p)
+    split = 0
+    for s, n in r.graph.edges:
+        for a, b in ((s, n), (n, s)):
+            ps, qs = pieces[a], pieces[b]
+            every = [(p, q) for p in ps for q in qs if piece_contains(p, q, sc, free)]
+            assert contained_piece_pairs(ps, qs, sc, free) == every
+            split += len(ps) * len(qs) > 4
+    assert split > 50  # states with many pieces on both ends occur

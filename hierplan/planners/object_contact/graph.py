@@ -26,7 +26,11 @@ import numpy as np
 
 from hierplan.contact_detection import detect_contact_state
 from hierplan.contacts import ContactState, less_constrained_neighbours, state_to_str
-from hierplan.planners.object_contact.pieces import Piece, piece_contains, state_order_key
+from hierplan.planners.object_contact.pieces import (
+    Piece,
+    contained_piece_pairs,
+    state_order_key,
+)
 from hierplan.planners.object_contact.ranking import EdgeWitnesses
 from hierplan.planners.object_contact.result import (
     ObjectContactResult,
@@ -87,10 +91,9 @@ class _Builder:
                         continue
                     self.add_state(n)
                     self.graph.add_edge(s, n)
-                    for p in ps:
-                        for q in pn:
-                            if piece_contains(p, q, self.sc, self.validity.free):
-                                self.pieces.add_edge(p, q)
+                    self.pieces.add_edges_from(
+                        contained_piece_pairs(list(ps), list(pn), self.sc, self.validity.free)
+                    )
                     if n not in self.expanded:
                         stack.append(n)
 

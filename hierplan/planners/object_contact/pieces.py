@@ -16,6 +16,7 @@ that blocks a rotation, a free space in two parts) are not detected.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -141,3 +142,35 @@ def piece_contains(p1: Piece, p2: Piece, scenario: Scenario, free: FreeIntervals
         if not free.ends_at_vertex(z1.obstacle, edge, 0 if i1 is None else i1, start):
             return False
     return True
+
+
+def contained_piece_pairs(
+    ps: Sequence[Piece], qs: Sequence[Piece], scenario: Scenario, free: FreeIntervals
+) -> list[tuple[Piece, Piece]]:
+    """Every ``(p, q)`` of ``ps`` x ``qs`` (in that order) with :func:`piece_contains` true.
+
+    ``ps`` are pieces of one valid (so normalized) state and ``qs`` of another. A PC of the
+    second state on the same obstacle feature as a PC of the first (kept, or replaced on the
+    same edge) must lie in the same free interval, so each ``p`` is compared only with the
+    ``q`` whose intervals there match: a state on a table top split by ``n`` blocks has
+    ``n + 1`` pieces, and testing every pair of two such states would cost ``(n + 1)^2``.
+    """
+    if not ps or not qs:
+        return []
+    k1, k2 = state_key(ps[0].state), state_key(qs[0].state)
+    once = {z.obstacle for z in k1 if sum(w.obstacle == z.obstacle for w in k1) == 1}
+    pos = [
+        (i, j)
+        for j, z2 in enumerate(k2)
+        for i, z1 in enumerate(k1)
+        if z1.obstacle in once and z1.obstacle == z2.obstacle and z1.fixed == z2.fixed
+    ]
+    by_key: dict[tuple, list[Piece]] = {}
+    for q in qs:
+        by_key.setdefault(tuple(q.intervals[j] for _, j in pos), []).append(q)
+    return [
+        (p, q)
+        for p in ps
+        for q in by_key.get(tuple(p.intervals[i] for i, _ in pos), ())
+        if piece_contains(p, q, scenario, free)
+    ]

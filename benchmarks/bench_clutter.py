@@ -9,7 +9,8 @@ so the density of the clutter stays the same.
 
 Each scenario runs ``plan_object_contacts(scenario, seed=0)`` ``--repeat`` times, interleaved
 (one round over all scenarios, then the next), and the median of each time is reported:
-the automatic seed search, the transition witnesses of the robust ranking, the whole call.
+the automatic seed search, the transition witnesses of the robust ranking, the whole call (wall
+time, and the CPU time of the process, which other jobs on a shared machine inflate less).
 ``ratio`` columns divide each time's growth over the 1-block scenario by the growth of the
 number of blocks (at most about 1 is linear growth); one more divides the total's growth by
 that of the number of obstacles, the table counted; the slope column is the extra time per
@@ -103,6 +104,7 @@ class Row:
     seed_s: float
     witness_s: float
     total_s: float
+    cpu_s: float
     path: int
     status: str
 
@@ -124,12 +126,12 @@ def measure(blocks: tuple[int, ...], repeat: int) -> list[Row]:
     runs: dict[int, list] = {n: [] for n in blocks}
     for _ in range(repeat):
         for n in blocks:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             r = plan_object_contacts(scenarios[n], seed=0)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             seed_s = r.seed_search.time_s if r.seed_search is not None else 0.0
             witness_s = r.transitions.time_s if r.transitions is not None else 0.0
-            runs[n].append((r, seed_s, witness_s, wall))
+            runs[n].append((r, seed_s, witness_s, wall, cpu))
     rows = []
     for n in blocks:
         r = runs[n][0][0]
@@ -143,6 +145,7 @@ def measure(blocks: tuple[int, ...], repeat: int) -> list[Row]:
                 seed_s=statistics.median(x[1] for x in runs[n]),
                 witness_s=statistics.median(x[2] for x in runs[n]),
                 total_s=statistics.median(x[3] for x in runs[n]),
+                cpu_s=statistics.median(x[4] for x in runs[n]),
                 path=len(r.path),
                 status=r.status.value,
             )
@@ -159,11 +162,13 @@ HEADER = (
     "seed search (s)",
     "witnesses (s)",
     "total (s)",
+    "CPU (s)",
     "total per block (s)",
     "ratio seed",
     "ratio witness",
     "ratio total",
     "ratio total, table counted",
+    "ratio CPU",
     "s per added block",
     "path",
     "status",
@@ -199,11 +204,13 @@ def cells(rows: list[Row]) -> list[list[str]]:
             f"{r.seed_s:.2f}",
             f"{r.witness_s:.2f}",
             f"{r.total_s:.2f}",
+            f"{r.cpu_s:.2f}",
             f"{r.total_s / r.blocks:.3f}",
             ratio(r.seed_s, base.seed_s, r.blocks, base.blocks),
             ratio(r.witness_s, base.witness_s, r.blocks, base.blocks),
             ratio(r.total_s, base.total_s, r.blocks, base.blocks),
             ratio(r.total_s, base.total_s, r.obstacles, base.obstacles),
+            ratio(r.cpu_s, base.cpu_s, r.blocks, base.blocks),
             slope(k),
             str(r.path),
             r.status,

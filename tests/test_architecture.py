@@ -29,7 +29,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("hierplan.geometry", "hierplan.io", "hierplan.bounded_yaml"),
     ("hierplan.contacts", "hierplan.collision"),
     ("hierplan.motion",),
-    ("hierplan.scenario",),
+    ("hierplan.scenario", "hierplan.scenario_types"),
     ("hierplan.contact_detection", "hierplan.plan_file", "hierplan.quality"),
     ("hierplan.programs",),
     ("hierplan.problem",),

@@ -63,4 +63,3 @@ def test_poses_of_the_contact_path_stay_in_their_pieces():
     assert op.counts.witness >= 2
     for node in op.path:
         assert node.kind in ("start", "goal") or g.admissible(node.layer, node.pose)
-

@@ -96,6 +96,12 @@ EXTENSION_FRACTIONS = (1.0, 0.5, 0.25)
 transition broke its contacts (each free one a node)."""
 
 BRIDGES = 2
+
+FREE_ALL_PAIRS = 150
+"""A free-state layer of up to this many nodes connects every pair (lazily); a larger one its
+:data:`FREE_NEIGHBOURS` nearest, bridged (the lazy search's cost grows with the edges)."""
+
+FREE_NEIGHBOURS = 16
 """Closest pairs joining each two groups of a layer's poses that nearest neighbours leave apart."""
 
 
@@ -410,13 +416,16 @@ class OPGBuilder:
 
     def _near_pairs(self, ids: list[int], every: bool = False) -> list[tuple[int, int]]:
         """The pairs of ``ids`` to connect: each with its ``neighbours`` nearest, joined by
-        :func:`_bridges` (``every``: all pairs; the free state, where straight moves around
-        obstacles need distant waypoints, lifted poses above the start and the goal)."""
+        :func:`_bridges` (``every``: the free state, where straight moves around obstacles need
+        distant waypoints such as lifted poses above the start and the goal: all pairs up to
+        :data:`FREE_ALL_PAIRS` nodes, else :data:`FREE_NEIGHBOURS` nearest)."""
         P = np.array([self.nodes[n].X for n in ids])
         D = np.hypot(P[:, None, 0] - P[None, :, 0], P[:, None, 1] - P[None, :, 1])
         D = D + self.radius * np.abs(wrap_angle(P[:, None, 2] - P[None, :, 2]))
         pairs: set[tuple[int, int]] = set()
-        k = len(ids) - 1 if self.neighbours is None or every else min(self.neighbours, len(ids) - 1)
+        k = len(ids) - 1 if self.neighbours is None else min(self.neighbours, len(ids) - 1)
+        if every:
+            k = len(ids) - 1 if len(ids) <= FREE_ALL_PAIRS else min(FREE_NEIGHBOURS, len(ids) - 1)
         for a in range(len(ids)):
             order = np.argsort(D[a], kind="stable")
             for b in order[1 : k + 1]:

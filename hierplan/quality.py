@@ -78,13 +78,20 @@ class PlanQuality:
         )
 
 
-def pose_measure(A: Any, B: Any, radius: float) -> float:
-    """``|p_B - p_A| + radius |wrap(theta_B - theta_A)|``.
+def pose_measure(A: Any, B: Any, radius: float, wrap: bool = True) -> float:
+    """``|p_B - p_A| + radius |theta_B - theta_A|``, the angle difference wrapped to
+    ``[-pi, pi]`` with ``wrap`` (a task's straight measure) and not without (a plan's step,
+    whose angles are continuous: a turn of 3 pi / 2 travels 3 pi / 2).
 
     >>> round(pose_measure((0, 0, 0), (3, 4, math.pi / 2), 2.0), 6)
     8.141593
+    >>> round(pose_measure((0, 0, 0), (0, 0, 1.5 * math.pi), 1.0), 6), round(
+    ...     pose_measure((0, 0, 0), (0, 0, 1.5 * math.pi), 1.0, wrap=False), 6)
+    (1.570796, 4.712389)
     """
-    dth = math.remainder(float(B[2]) - float(A[2]), 2.0 * math.pi)
+    dth = float(B[2]) - float(A[2])
+    if wrap:
+        dth = math.remainder(dth, 2.0 * math.pi)
     return math.hypot(float(B[0]) - float(A[0]), float(B[1]) - float(A[1])) + radius * abs(dth)
 
 
@@ -98,7 +105,7 @@ def plan_quality(scenario: Scenario, plan: Plan) -> PlanQuality | None:
     prev = plan.steps[0].X_WO
     for step in plan.steps[1:]:
         if step.kind == "transfer":
-            travel += pose_measure(prev, step.X_WO, R)
+            travel += pose_measure(prev, step.X_WO, R, wrap=False)
             transfers += 1
         prev = step.X_WO
     straight = pose_measure(scenario.start, scenario.goal, R)

@@ -65,14 +65,16 @@ def replace_section(path: Path, name: str, text: str) -> None:
     """Writes ``text`` into the Markdown file ``path`` between the markers of section ``name``
     (``<!-- name:begin -->`` / ``<!-- name:end -->``), replacing what was there, or appending it;
     the rest of the file is kept. Atomic."""
+    import re
+
     from hierplan.io import write_atomic
 
     begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
     block = f"{begin}\n{text.strip()}\n{end}\n"
     old = path.read_text(encoding="utf-8") if path.is_file() else ""
-    if begin in old and end in old:
-        head, rest = old.split(begin, 1)
-        new = head + block + rest.split(end, 1)[1].lstrip("\n")
+    marked = re.compile(rf"^{re.escape(begin)}$.*?^{re.escape(end)}$\n?", re.M | re.S)
+    if marked.search(old):
+        new = marked.sub(lambda _: block, old, count=1)
     else:
         new = (old.rstrip("\n") + "\n\n" if old.strip() else "") + block
     write_atomic(path, new)
@@ -85,8 +87,11 @@ def kept_sections(path: Path | None, names: Sequence[str]) -> str:
         return ""
     old = path.read_text(encoding="utf-8")
     out = []
+    import re
+
     for name in names:
         begin, end = f"<!-- {name}:begin -->", f"<!-- {name}:end -->"
-        if begin in old and end in old:
-            out.append(begin + old.split(begin, 1)[1].split(end, 1)[0] + end + "\n")
+        m = re.search(rf"^{re.escape(begin)}$.*?^{re.escape(end)}$", old, re.M | re.S)
+        if m:
+            out.append(m.group(0) + "\n")
     return "\n".join(out)

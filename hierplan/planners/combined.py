@@ -270,7 +270,7 @@ def plan_combined(
                 return _timeout(run, "object_pose", cpath, oc, op, extra(), op.reason)
             if not op:
                 last_failure = pose_stage_failed(
-                    run, bt, op, cpath, ci, r, last_failure, banned, banned_edges
+                    run, bt, op, cpath, ci, r, last_failure, banned, banned_edges, guidance
                 )
                 break
             # ------------------------------------------------------------ one graph

@@ -222,7 +222,7 @@ def plan_hierarchical(
                 return timeout_result(run, "object_pose", cpath, oc, op, last_rc, op.reason)
             if not op:
                 last_failure = pose_stage_failed(
-                    run, bt, op, cpath, ci, r, last_failure, banned, banned_edges
+                    run, bt, op, cpath, ci, r, last_failure, banned, banned_edges, guidance
                 )
                 break  # the pose stage failed: next contact path
             # ------------------------------------------ robot contacts on pose paths
@@ -309,7 +309,8 @@ def plan_hierarchical(
                 op = last_op = nxt
                 run.tally["object_pose"].path_nodes = op.counts.path_graph_nodes
         if bt.prune_failed_prefixes and 0 <= rc_fail_layer < len(cpath) - 1:
-            banned.add(tuple(cpath[: rc_fail_layer + 1]))
+            if guidance.bans(0, rc_fail_layer + 1):
+                banned.add(tuple(cpath[: rc_fail_layer + 1]))
     if last_failure is None:
         last_failure = Failure("object_pose", no_path_tried(run))
     if run.clock.expired():

@@ -285,7 +285,7 @@ def contact_paths(
             from hierplan.planners.object_contact import free_intervals
 
             free = free_intervals(run.scenario)
-        yield [p.state for p in pieces], Guidance.of(run.scenario, oc, pieces, free)
+        yield [p.state for p in pieces], Guidance.of(run.scenario, oc, pieces, free, grasp)
 
 
 @dataclass(frozen=True)
@@ -301,9 +301,21 @@ class Guidance:
 
     admissible: Callable[[int, Any], bool] | None = None
     witnesses: list | None = None
+    split: tuple[bool, ...] = ()
+
+    def bans(self, lo: int, hi: int) -> bool:
+        """Whether a failure over layers ``lo .. hi - 1`` may be banned by states: none of
+        them is a piece of a split state."""
+        return not any(self.split[lo:hi])
 
     @staticmethod
-    def of(scenario: Scenario, oc: ObjectContactResult, pieces: Sequence, free: Any) -> Guidance:
+    def of(
+        scenario: Scenario,
+        oc: ObjectContactResult,
+        pieces: Sequence,
+        free: Any,
+        grasp: Callable[[Any], bool] | None | str = "build",
+    ) -> Guidance:
         """The guidance of piece path ``pieces`` of ``oc`` (``free``: the free intervals).
 
         A pose of a split state must lie in its piece; a pose of the free state must be
@@ -312,7 +324,10 @@ class Guidance:
         from hierplan.planners.object_contact import pieces_at
 
         split = [any(k is not None for k in p.intervals) for p in pieces]
-        grasp = graspable(scenario) if any(not p.state for p in pieces) else None
+        if grasp == "build":
+            grasp = graspable(scenario)
+        if all(p.state for p in pieces):
+            grasp = None
 
         def admissible(i: int, X: Any) -> bool:
             if not pieces[i].state:
@@ -325,7 +340,7 @@ class Guidance:
         if oc.transitions is not None:
             pairs = zip(pieces[:-1], pieces[1:], strict=True)
             witnesses = [oc.transitions.find(p, q) for p, q in pairs]
-        return Guidance(admissible if any(split) or grasp else None, witnesses)
+        return Guidance(admissible if any(split) or grasp else None, witnesses, tuple(split))
 
 
 def graspable(scenario: Scenario) -> Callable[[Any], bool] | None:
@@ -366,37 +381,33 @@ def graspable(scenario: Scenario) -> Callable[[Any], bool] | None:
     from hierplan.programs.force_feasibility import ForceFeasibilitySolver, finger_contact
 
     solver = ForceFeasibilitySolver()
-    holding: dict[float, list[tuple[int, int]]] = {}
+    holding: dict[tuple[float, int, int], bool] = {}
 
-    def holds(theta: float) -> list[tuple[int, int]]:
-        """The closing pairs that hold the object against gravity within ``max_force`` at
+    def holds(theta: float, a: int, b: int) -> bool:
+        """Whether the pair ``a, b`` holds the object against gravity within ``max_force`` at
         orientation ``theta`` (eqs. 1-2 with two fingers and no environment; the answer does
-        not depend on the position)."""
-        key = round(theta % (2.0 * np.pi), 6)
+        not depend on the position; memoised)."""
+        key = (round(theta % (2.0 * np.pi), 6), a, b)
         if key not in holding:
-            R_p = rotate_vectors(theta, p_O)
-            R_n = rotate_vectors(theta, -n_O)
-            out = []
-            for a, b in pairs:
-                contacts = [finger_contact(f"f{k}", R_p[k], R_n[k], mu) for k in (a, b)]
-                sol = solver.stabilize(
-                    contacts,
-                    scenario.object.mass,
-                    scenario.gravity,
-                    np.zeros(2),
-                    scenario.robot.max_force,
-                )
-                if sol.feasible:
-                    out.append((a, b))
-            holding[key] = out
+            R_p = rotate_vectors(theta, p_O[[a, b]])
+            R_n = rotate_vectors(theta, -n_O[[a, b]])
+            contacts = [finger_contact(f"f{k}", R_p[k], R_n[k], mu) for k in (0, 1)]
+            sol = solver.stabilize(
+                contacts,
+                scenario.object.mass,
+                scenario.gravity,
+                np.zeros(2),
+                scenario.robot.max_force,
+            )
+            holding[key] = bool(sol.feasible)
         return holding[key]
 
     def test(X: Any) -> bool:
         if not pairs:
             return False
         ok = accessible_points(scenario, X, FREE, points)
-        reach = [(a, b) for a, b in pairs if ok[a] and ok[b]]
-        return bool(reach) and bool(set(reach) & set(holds(float(X[2]))))
+        theta = float(X[2])
+        return any(ok[a] and ok[b] and holds(theta, a, b) for a, b in pairs)
 
     test.closing_pairs = len(pairs)  # type: ignore[attr-defined]
     return test
@@ -460,18 +471,25 @@ def pose_stage_failed(
     last_failure: Failure | None,
     banned: set,
     banned_edges: set,
+    guidance: Guidance | None = None,
 ) -> Failure:
     """Books a failed object-pose run: the failure kept, the prefix or state pair banned from
-    later contact paths (first samples only), one backtrack. Returns the failure to keep."""
+    later contact paths (first samples only), one backtrack. Returns the failure to keep.
+
+    Bans name states, so none is made through a layer that ``guidance`` keeps in one piece of
+    a split state: another piece path through the same states may pass (:meth:`Guidance.bans`).
+    """
     kept = keep_failure(
         last_failure,
         Failure("object_pose", f"contact path {ci + 1} ({path_text(cpath)}): {op.reason}"),
     )
     far = reached_layer(op)
     if bt.prune_failed_prefixes and r == 0 and 0 <= far < len(cpath) - 1:
+        g = guidance or Guidance()
         if layer_links(op, far) == 0:
-            banned_edges.add(frozenset(cpath[far : far + 2]))
-        else:
+            if g.bans(far, far + 2):
+                banned_edges.add(frozenset(cpath[far : far + 2]))
+        elif g.bans(0, far + 2):
             banned.add(tuple(cpath[: far + 2]))
     run.backtracks += 1
     return kept

@@ -255,7 +255,8 @@ class ObjectPoseResult:
                 prims = d["connection"].primitives
             else:  # unchecked: any of its options could be the connection
                 prims = [p for option in d["lazy"][1] for p, _, _ in option]
-                prims += [p.reversed() for p in prims]
+                if u != d["lazy"][0]:  # the options go from the pair's first node
+                    prims = [p.reversed() for p in prims]
             if any(primitive_key(p) in keys for p in prims):
                 out.append((u, v))
         return out

@@ -65,6 +65,12 @@ class PlanQuality:
             "contact_states": self.contact_states,
         }
 
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> PlanQuality:
+        """The record :meth:`to_dict` wrote (a ``null`` ratio is ``inf``)."""
+        ratio = d["detour_ratio"]
+        return PlanQuality(**{**d, "detour_ratio": math.inf if ratio is None else ratio})
+
     def summary(self) -> str:
         """One line for the terminal.
 

@@ -180,11 +180,11 @@ def outcome_lines(result: PlanResult) -> list[str]:
         lines.append(
             f"plan: {len(steps)} steps ({kinds['transit']} transits, {kinds['transfer']} transfers)"
         )
-        from hierplan.quality import plan_quality
+        from hierplan.quality import PlanQuality
 
-        quality = plan_quality(result.scenario, result.to_plan_file())
-        if quality is not None:
-            lines.append(quality.summary())
+        record = result.to_plan_file().extra.get("quality")  # computed with the plan file
+        if record is not None:
+            lines.append(PlanQuality.from_dict(record).summary())
     else:
         lines.append(f"no plan: {result.failure.stage}: {result.failure.reason}")
     return lines

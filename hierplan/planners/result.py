@@ -213,11 +213,14 @@ class PlanResult:
                 "contact_states": frag["contact_states"],
                 "steps": frag["steps"],
             }
+            from dataclasses import replace
+
             from hierplan.quality import plan_quality
 
-            quality = plan_quality(self.scenario, Plan.from_dict({**extra, **d}))
-            extra["quality"] = None if quality is None else quality.to_dict()
-            return Plan.from_dict({**extra, **d})
+            plan = Plan.from_dict({**extra, **d})
+            quality = plan_quality(self.scenario, plan)
+            record = None if quality is None else quality.to_dict()
+            return replace(plan, extra={**plan.extra, "quality": record})
         states = tuple(
             tuple(PlanContact(**pc) for pc in state_to_list(s)) for s in self.contact_path
         )

@@ -74,8 +74,10 @@ def simulate(
         scenario: the scenario the plan is for.
         plan: a plan result, a plan file object or a path to ``plan.json``; it must be a
             successful plan.
-        **options: ``plant_params``, ``controller_params``, ``params`` (simulation parameters)
-            and ``add_systems``, as :func:`hierplan.execution.simulate.simulate` takes them.
+        **options: ``plant_params``, ``controller_params``, ``params`` (simulation parameters),
+            ``add_systems``, ``world`` (the plant's scenario when the real world differs from
+            the model: perturbed frictions or mass) and ``X_WO_start`` (the object's real start
+            pose), as :func:`hierplan.execution.simulate.simulate` takes them.
 
     Returns:
         An :class:`~hierplan.execution.simulate.ExecutionResult`, truthy when the object ended

@@ -349,22 +349,31 @@ def build_simulation(
     controller_params: ControllerParams | None = None,
     log_period: float = 0.01,
     add_systems: Callable[[DiagramBuilder, PlanarPlant, PlanController], None] | None = None,
+    world: Scenario | None = None,
+    X_WO_start: np.ndarray | None = None,
 ) -> SimulationSetup:
     """Builds plant, controller and loggers, and sets the start state.
 
     Args:
-        scenario: the scenario.
+        scenario: the scenario: the controller's model of the world.
         plan: a parsed successful plan.
         plant_params: plant settings.
         controller_params: controller settings.
         log_period: sampling period of the state and progress logs (s).
         add_systems: called with the builder before it is built (e.g. to add a visualizer).
+        world: the scenario the plant is built from, when the real world differs from the
+            controller's model (perturbed frictions or mass; same geometry); default
+            ``scenario``.
+        X_WO_start: the object's pose at the start of the run; default the plan's first pose.
 
     Raises:
         PlanFileError: when the plan does not fit the scenario.
+        ValueError: when ``world`` has other geometry than ``scenario``.
     """
+    if world is not None:
+        check_same_geometry(scenario, world)
     builder = DiagramBuilder()
-    h = add_planar_system(builder, scenario, plant_params)
+    h = add_planar_system(builder, world if world is not None else scenario, plant_params)
     ctrl = builder.AddSystem(PlanController(scenario, plan, h, controller_params))
     ctrl.set_name("plan_controller")
     builder.Connect(h.plant.get_state_output_port(), ctrl.get_input_port(0))
@@ -388,9 +397,27 @@ def build_simulation(
     sim = Simulator(h.diagram)
     ctx = sim.get_mutable_context()
     pc = h.plant.GetMyMutableContextFromRoot(ctx)
-    h.set_object_pose(pc, plan.steps[0].X_WO)
+    h.set_object_pose(pc, plan.steps[0].X_WO if X_WO_start is None else np.asarray(X_WO_start))
     h.set_finger_positions(pc, ctrl.initial_fingers)
     return SimulationSetup(h, ctrl, sim, state_log, force_log, progress_log)
+
+
+def check_same_geometry(scenario: Scenario, world: Scenario) -> None:
+    """Raises ``ValueError`` unless ``world`` has the object polygon and obstacles of
+    ``scenario`` (frictions, mass and inertia may differ)."""
+    a, b = scenario.object.polygon.vertices, world.object.polygon.vertices
+    same = a.shape == b.shape and np.allclose(a, b, atol=1e-12)
+    same = same and len(scenario.obstacles) == len(world.obstacles)
+    same = same and all(
+        o.name == w.name
+        and o.polygon.vertices.shape == w.polygon.vertices.shape
+        and np.allclose(o.polygon.vertices, w.polygon.vertices, atol=1e-12)
+        for o, w in zip(scenario.obstacles, world.obstacles, strict=False)
+    )
+    if not same:
+        raise ValueError(
+            "the world of a simulation must have the scenario's object and obstacle geometry"
+        )
 
 
 def nominal_duration(controller: PlanController) -> float:
@@ -411,15 +438,27 @@ def simulate(
     controller_params: ControllerParams | None = None,
     params: SimulationParams | None = None,
     add_systems: Callable[[DiagramBuilder, PlanarPlant, PlanController], None] | None = None,
+    world: Scenario | None = None,
+    X_WO_start: np.ndarray | None = None,
 ) -> ExecutionResult:
     """Executes ``plan`` in the plant of ``scenario`` (see module doc for the criteria).
+
+    ``world`` and ``X_WO_start`` run the plan in a world that differs from the controller's
+    model (see :func:`build_simulation`), as robustness studies do.
 
     Raises:
         PlanFileError: when the plan is unsuccessful or does not fit the scenario.
     """
     params = params or SimulationParams()
     setup = build_simulation(
-        scenario, plan, plant_params, controller_params, params.log_period, add_systems
+        scenario,
+        plan,
+        plant_params,
+        controller_params,
+        params.log_period,
+        add_systems,
+        world=world,
+        X_WO_start=X_WO_start,
     )
     sim, ctrl = setup.simulator, setup.controller
     sim.set_target_realtime_rate(params.realtime_rate)

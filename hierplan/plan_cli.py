@@ -81,6 +81,16 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _margins(text: str):  # noqa: ANN202 - an argparse type
+    from hierplan.scenario_types import parse_margins
+
+    try:
+        parse_margins(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text  # read again against the scenario's own margins
+
+
 def add_plan_arguments(p: argparse.ArgumentParser) -> None:
     from pathlib import Path
 
@@ -114,6 +124,14 @@ def add_plan_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="N",
         help="contact-state paths tried while backtracking (default: 200)",
+    )
+    p.add_argument(
+        "--margin",
+        type=_margins,
+        metavar="M",
+        help="robustness margins of the force programs: a fraction for friction and force "
+        "(e.g. 0.2), 0 or 'none' for the paper's planner, or KEY=VALUE,... with keys friction, "
+        "force, k, transfer_poses (default: the scenario's planner.margin)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress, only the summary")
     p.add_argument(
@@ -153,6 +171,7 @@ def run_plan(args: argparse.Namespace) -> int:
             time_limit_s=args.time_limit,
             progress=progress,
             backtracking=backtracking,
+            margin=getattr(args, "margin", None),
         )
     finally:
         if progress is not None:

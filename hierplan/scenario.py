@@ -32,6 +32,8 @@ from hierplan.geometry import (
     polygon_validity_reason,
 )
 from hierplan.scenario_types import (
+    MARGIN_RANGES,
+    Margins,
     ObjectSpec,
     Obstacle,
     PlannerParams,
@@ -48,6 +50,7 @@ __all__ = [
     "MAX_POLYGON_VERTICES",
     "MAX_YAML_DEPTH",
     "MAX_YAML_NODES",
+    "Margins",
     "ObjectSpec",
     "Obstacle",
     "PlannerParams",
@@ -313,7 +316,7 @@ def parse_scenario(data: Any, file: str = "<string>") -> Scenario:
 
     planner = PlannerParams()
     if "planner" in top:
-        keys = {k: False for k in (*_PLANNER_RANGES, "prehensile")}
+        keys = {k: False for k in (*_PLANNER_RANGES, "prehensile", "margin")}
         p = ck.mapping(top["planner"], "planner", keys)
         if p is not None:
             values: dict[str, Any] = {}
@@ -336,6 +339,10 @@ def parse_scenario(data: Any, file: str = "<string>") -> Scenario:
                     ck.add(
                         "planner.prehensile", f"must be true or false, got {_kind(p['prehensile'])}"
                     )
+            if "margin" in p:
+                margin = _margins(ck, p["margin"])
+                if margin is not None:
+                    values["margin"] = margin
             planner = replace(planner, **values)
 
     seeds: list[ContactState] = []
@@ -396,6 +403,31 @@ def parse_scenario(data: Any, file: str = "<string>") -> Scenario:
         source=file,
     )
     return scenario
+
+
+def _margins(ck: _Checker, value: Any) -> Margins | None:
+    """``planner.margin``: a number (the friction and force margins; 0 is the paper's planner,
+    no margins) or a mapping of :class:`Margins` fields (the others keep their defaults)."""
+    where = "planner.margin"
+    if not isinstance(value, dict):
+        v = ck.number(value, where, low=0.0, high=0.95)
+        if v is None:
+            return None
+        return Margins.none() if v == 0.0 else replace(Margins(), friction=v, force=v)
+    m = ck.mapping(value, where, dict.fromkeys(MARGIN_RANGES, False))
+    values: dict[str, Any] = {}
+    n0 = len(ck.problems)
+    for k, (typ, low, low_in, high, high_in) in MARGIN_RANGES.items():
+        if m is not None and k in m:
+            v = ck.number(
+                m[k], f"{where}.{k}", integer=typ is int, low=low, low_inclusive=low_in, high=high
+            )
+            if v is not None and not high_in and v >= high:
+                ck.add(f"{where}.{k}", f"must be < {high:g}, got {v!r}")
+                v = None
+            if v is not None:
+                values[k] = v
+    return replace(Margins(), **values) if len(ck.problems) == n0 else None
 
 
 def _origin_inside(poly: ConvexPolygon) -> bool:

@@ -94,6 +94,138 @@ class RobotSpec:
 
 
 @dataclass(frozen=True)
+class Margins:
+    """Robustness margins of the force programs (``planner.margin``; ``Margins.none()`` is the
+    paper's planner).
+
+    The robot-contact stage asks each force program for forces that keep these margins; a
+    plan's steps record the margins their forces keep (``docs/plan-format.md``).
+
+    Attributes:
+        friction: sticking contacts (fingers and environment) keep their forces inside the
+            friction cone of ``(1 - friction) mu``; sliding contacts keep ``mu`` (that is the
+            physics of the slip). In ``[0, 1)``.
+        force: finger forces stay below ``(1 - force) max_force``. In ``[0, 1)``.
+        k: a non-prehensile transfer pushes with ``k >= k m g`` (eq. (3); the paper's planner
+            uses ``1e-3``). In ``[0, 1]``.
+        transfer_poses: the poses of a transfer whose forces are checked, evenly spaced from its
+            start to its end (1: its start only, as in the paper; 2: start and end; 3: start,
+            middle and end; ...). In ``[1, 16]``.
+    """
+
+    friction: float = 0.2
+    force: float = 0.2
+    k: float = 0.02
+    transfer_poses: int = 3
+
+    @staticmethod
+    def none() -> Margins:
+        """No margins: the paper's planner."""
+        return Margins(0.0, 0.0, 0.0, 1)
+
+    @property
+    def is_none(self) -> bool:
+        return self == Margins.none()
+
+    def scaled(self, factor: float) -> Margins:
+        """The friction, force and k margins times ``factor`` (the transfer poses kept).
+
+        >>> Margins(0.2, 0.1, 0.04, 3).scaled(0.5)
+        Margins(friction=0.1, force=0.05, k=0.02, transfer_poses=3)
+        """
+        return Margins(
+            self.friction * factor, self.force * factor, self.k * factor, self.transfer_poses
+        )
+
+    def fallbacks(self) -> tuple[Margins, ...]:
+        """The margins a stage tries in turn: these, half of them, none (duplicates dropped).
+
+        >>> [m.friction for m in Margins(0.2, 0.2, 0.02, 3).fallbacks()]
+        [0.2, 0.1, 0.0]
+        >>> Margins.none().fallbacks() == (Margins.none(),)
+        True
+        """
+        out: list[Margins] = []
+        for m in (self, self.scaled(0.5), Margins.none()):
+            if m not in out:
+                out.append(m)
+        return tuple(out)
+
+    def to_dict(self) -> dict[str, float | int]:
+        return {
+            "friction": self.friction,
+            "force": self.force,
+            "k": self.k,
+            "transfer_poses": self.transfer_poses,
+        }
+
+
+MARGIN_RANGES: dict[str, tuple[type, float, bool, float, bool]] = {
+    "friction": (float, 0.0, True, 1.0, False),
+    "force": (float, 0.0, True, 1.0, False),
+    "k": (float, 0.0, True, 1.0, True),
+    "transfer_poses": (int, 1, True, 16, True),
+}
+"""``key: (type, low, low inclusive, high, high inclusive)`` of each :class:`Margins` field."""
+
+
+def parse_margins(text: str, base: Margins | None = None) -> Margins:
+    """Margins from the command line's ``--margin`` text.
+
+    ``X`` sets the friction and force margins to ``X`` (the others as in ``base``); ``0`` or
+    ``none`` is the paper's planner (:meth:`Margins.none`); ``friction=0.2,force=0.1,k=0.05,
+    transfer_poses=3`` sets the fields named (the others as in ``base``, default
+    :class:`Margins`).
+
+    >>> parse_margins("0.1")
+    Margins(friction=0.1, force=0.1, k=0.02, transfer_poses=3)
+    >>> parse_margins("k=0.05,transfer_poses=1", Margins.none())
+    Margins(friction=0.0, force=0.0, k=0.05, transfer_poses=1)
+    >>> parse_margins("none") == parse_margins("0") == Margins.none()
+    True
+
+    Raises:
+        ValueError: naming the part of ``text`` that is wrong and what is allowed.
+    """
+    base = Margins() if base is None else base
+    t = text.strip()
+    if t.lower() == "none":
+        return Margins.none()
+    if "=" not in t:
+        v = _margin_value("friction", t)
+        if v == 0.0:
+            return Margins.none()
+        return replace(base, friction=v, force=_margin_value("force", t))
+    values: dict[str, Any] = {}
+    for part in t.split(","):
+        key, eq, val = part.partition("=")
+        key = key.strip()
+        if not eq or key not in MARGIN_RANGES:
+            raise ValueError(
+                f"{part.strip()!r}: expected KEY=VALUE with KEY one of {sorted(MARGIN_RANGES)}"
+            )
+        if key in values:
+            raise ValueError(f"{key} is given twice")
+        values[key] = _margin_value(key, val.strip())
+    return replace(base, **values)
+
+
+def _margin_value(key: str, text: str) -> float | int:
+    typ, low, low_in, high, high_in = MARGIN_RANGES[key]
+    try:
+        v: float | int = int(text) if typ is int else float(text)
+    except ValueError:
+        what = "an integer" if typ is int else "a number"
+        raise ValueError(f"{key} must be {what}, got {text!r}") from None
+    ok_low = v >= low if low_in else v > low
+    ok_high = v <= high if high_in else v < high
+    if not (ok_low and ok_high and v == v):
+        lo, hi = ("[" if low_in else "("), ("]" if high_in else ")")
+        raise ValueError(f"{key} must be in {lo}{low:g}, {high:g}{hi}, got {text}")
+    return v
+
+
+@dataclass(frozen=True)
 class PlannerParams:
     """Planner settings; every field has a default.
 
@@ -104,6 +236,7 @@ class PlannerParams:
         time_limit_s: wall-clock budget of a whole planning run.
         contact_tolerance: distance (m) within which features count as touching.
         prehensile: whether grasped moves in the free contact state are allowed.
+        margin: the robustness margins of the force programs (:class:`Margins`).
     """
 
     poses_per_state: int = 5
@@ -112,6 +245,7 @@ class PlannerParams:
     time_limit_s: float = 600.0
     contact_tolerance: float = 1e-3
     prehensile: bool = True
+    margin: Margins = field(default_factory=Margins)
 
 
 @dataclass(frozen=True)

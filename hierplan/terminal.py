@@ -171,6 +171,28 @@ def summary_table(result: PlanResult) -> Table:
     return table
 
 
+def margins_line(rc: object) -> str:
+    """``margins: friction 0.2, force 0.2, k 0.02 m g, 3 poses per transfer; smallest:
+    friction 0.213 (step 4), ...``: the margins the plan was made with and the smallest its
+    steps keep (empty when the result records none)."""
+    m = getattr(rc, "margins", None)
+    if m is None:
+        return ""
+    held = (
+        "none (the paper's planner)"
+        if m.is_none
+        else f"friction {m.friction:g}, force {m.force:g}, k {m.k:g} m g, "
+        f"{m.transfer_poses} poses per transfer"
+    )
+    low: dict[str, tuple[float, int]] = {}
+    for i, st in enumerate(getattr(rc, "steps", ())):
+        for kind, v in (st.margins or {}).items():
+            if v is not None and (kind not in low or v < low[kind][0]):
+                low[kind] = (v, i)
+    parts = [f"{k} {low[k][0]:.3f} (step {low[k][1]})" for k in ("friction", "force", "k") if k in low]
+    return f"margins: {held}" + ("; smallest: " + ", ".join(parts) if parts else "")
+
+
 def outcome_lines(result: PlanResult) -> list[str]:
     """The lines under the table: backtracks, and the plan's steps or why there is none."""
     lines = [f"backtracks: {result.stats.backtracks}"]
@@ -185,6 +207,9 @@ def outcome_lines(result: PlanResult) -> list[str]:
         record = result.to_plan_file().extra.get("quality")  # computed with the plan file
         if record is not None:
             lines.append(PlanQuality.from_dict(record).summary())
+        line = margins_line(result.robot_contact)
+        if line:
+            lines.append(line)
     else:
         lines.append(f"no plan: {result.failure.stage}: {result.failure.reason}")
     return lines

@@ -13,7 +13,8 @@ So that the comparison with the hierarchical planner measures the hierarchy and 
 every test is the robot-contact stage's own: its robot contact points, accessibility, per-pose
 classification of finger sets (with the same inference from subsets and the same refutation
 bounds), its transfer tests (eq. 3, prehensile grasps, contact modes from the OPG's motions),
-its force solver and its search criterion (fewest steps, then fewest finger contacts). Those are
+its force solver, its margins (``planner.margin``, and none when they admit no path) and its
+search criterion (fewest steps, then the most robust, then fewest finger contacts). Those are
 internal functions of :mod:`hierplan.planners.robot_contact` and
 :mod:`hierplan.planners.object_pose`, used here on purpose; the tests of this module exercise
 them. Once a path is found, its pose sequence is turned into a pose path with motions (the
@@ -60,7 +61,7 @@ if TYPE_CHECKING:
     from hierplan.contacts import ContactState
     from hierplan.planners.object_pose import ObjectPoseResult
     from hierplan.programs.force_feasibility import ForceFeasibilitySolver
-    from hierplan.scenario import Scenario
+    from hierplan.scenario import Margins, Scenario
 
 
 @dataclass
@@ -105,6 +106,7 @@ def build_combined_graph(
     surface_discretization: int | None = None,
     solver: ForceFeasibilitySolver | None = None,
     time_limit_s: float | None = None,
+    margins: Margins | None = None,
 ) -> CombinedGraph:
     """Builds the combined graph over every pose and motion of ``op``'s OPG and searches it.
 
@@ -114,6 +116,7 @@ def build_combined_graph(
         surface_discretization: robot contact points (default: the scenario's).
         solver: the force solver (a new one by default).
         time_limit_s: budget of construction and search.
+        margins: the margins of the force programs (default: ``scenario.planner.margin``).
     """
     from hierplan.planners import object_pose as opm
     from hierplan.planners import robot_contact as rcm
@@ -125,7 +128,7 @@ def build_combined_graph(
     n_c = surface_discretization or scenario.planner.surface_discretization
     points = rcm.robot_contact_points(scenario.object.polygon, n_c)
     limit = scenario.planner.time_limit_s if time_limit_s is None else time_limit_s
-    ctx = rcm.Context(scenario, points, rcm.FINGER_RADIUS, solver, rcm.Budget(limit))
+    ctx = rcm.Context(scenario, points, rcm.FINGER_RADIUS, solver, rcm.Budget(limit), margins)
     n = scenario.robot.fingers
     G = nx.DiGraph()
     opg = op.graph
@@ -133,6 +136,7 @@ def build_combined_graph(
     index: dict[tuple, int] = {}
     poses: list[tuple[tuple, np.ndarray, ContactState]] = []
     pds: list[Any] = []
+    transfers: list[Any] = []
     motions = 0
 
     def pose(key: tuple, X: np.ndarray, state: ContactState) -> int:
@@ -166,6 +170,7 @@ def build_combined_graph(
             for k, m in enumerate(ms):
                 a, b = pds[js[k]], pds[js[k + 1]]
                 tr = rcm.transfer_setup(ctx, motions, a, m)
+                transfers.append(tr)
                 motions += 1
                 rcm.add_transfer_edges(ctx, G, tr, a, b, n, counts)
     except rcm.BudgetExpiredError:
@@ -174,7 +179,8 @@ def build_combined_graph(
     opg_path: list[Any] = []
     if not timed_out and start is not None and goal is not None:
         none = (None,) * n
-        found = rcm.fewest_steps_path(G, (start, none), (goal, none), rcm.finger_count)
+        cost = rcm.step_cost(ctx, pds, transfers)
+        found = rcm.fewest_steps_path(G, (start, none), (goal, none), rcm.finger_count, cost)
         if found is not None:
             path = found
             for j, _ in found:
@@ -278,16 +284,22 @@ def plan_combined(
                 "combined",
                 f"{op.counts.nodes} OPG nodes x finger contacts of contact path {ci + 1}",
             )
-            cg = build_combined_graph(
-                scenario,
-                op,
-                surface_discretization=p.surface_discretization,
-                solver=solver,
-                time_limit_s=max(run.clock.remaining(), 1e-3),
-            )
+            cg_s, cg_n = 0.0, 0  # over the margin levels built
+            for m in (p.margin, p.margin.none())[: 1 if p.margin.is_none else 2]:
+                cg = build_combined_graph(
+                    scenario,
+                    op,
+                    surface_discretization=p.surface_discretization,
+                    solver=solver,
+                    time_limit_s=max(run.clock.remaining(), 1e-3),
+                    margins=m,
+                )
+                cg_s, cg_n = cg_s + cg.time_s, cg_n + cg.programs_solved
+                if cg.path or cg.timed_out:
+                    break
             combined["nodes"] = cg.nodes
-            combined["time_s"] += cg.time_s
-            combined["programs_solved"] += cg.programs_solved
+            combined["time_s"] += cg_s
+            combined["programs_solved"] += cg_n
             combined["path_nodes"] = len(cg.path)
             combined["transit_edges"] = cg.transit_edges
             combined["transfer_edges"] = cg.transfer_edges
@@ -299,7 +311,7 @@ def plan_combined(
                 else "no path from (start, no fingers) to (goal, no fingers) in the combined "
                 f"graph ({cg.nodes} nodes over {len(cg.poses)} poses)"
             )
-            run.record(Attempt("combined", ci, r, 0, ok, "" if ok else why, cg.time_s))
+            run.record(Attempt("combined", ci, r, 0, ok, "" if ok else why, cg_s))
             run.done(
                 "combined",
                 ok,
@@ -324,11 +336,12 @@ def plan_combined(
                 surface_discretization=p.surface_discretization,
                 solver=solver,
                 time_limit_s=max(run.clock.remaining(), 1e-3),
+                margins=m,
             )
             t = run.tally["robot_contact"]
             t.attempts += 1
-            t.time_s += cg.time_s + rc.time_s
-            t.programs_solved += cg.programs_solved + rc.counts.programs_solved
+            t.time_s += cg_s + rc.time_s
+            t.programs_solved += cg_n + rc.counts.programs_solved
             t.nodes, t.path_nodes = cg.nodes, len(cg.path)
             t.extra = {"steps_time_s": rc.time_s, "steps_path_nodes": rc.counts.path_nodes}
             combined["time_s"] += rc.time_s

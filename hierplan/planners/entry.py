@@ -11,7 +11,7 @@ from hierplan.planners.run import with_parameters
 
 if TYPE_CHECKING:
     from hierplan.contacts import ContactState
-    from hierplan.scenario import Scenario
+    from hierplan.scenario import Margins, Scenario
 
 
 def plan(
@@ -26,6 +26,7 @@ def plan(
     backtracking: Backtracking | None = None,
     contact_path: Sequence[ContactState] | None = None,
     contact_search: str = "robust",
+    margin: Margins | float | str | None = None,
 ) -> PlanResult:
     """Plans a scenario: the whole planner (paper II, IV), hierarchical or combined.
 
@@ -46,6 +47,10 @@ def plan(
         contact_search: how the object-contact stage ranks contact paths: ``robust``
             (default) or the paper's ``bfs``
             (:func:`~hierplan.planners.object_contact.plan_object_contacts`).
+        margin: the robustness margins of the force programs
+            (:class:`~hierplan.scenario_types.Margins`, or a number or text as ``--margin``
+            takes it, :func:`~hierplan.scenario_types.parse_margins`; ``0``: the paper's
+            planner).
 
     Returns:
         A :class:`~hierplan.planners.result.PlanResult`; its ``to_plan_file()`` gives the plan file.
@@ -64,7 +69,7 @@ def plan(
             f"unknown contact search {contact_search!r}; choose one of {', '.join(SEARCHES)}"
         )
     scenario = with_parameters(
-        scenario, seed, poses_per_state, surface_discretization, time_limit_s
+        scenario, seed, poses_per_state, surface_discretization, time_limit_s, margin
     )
     if planner == "combined":
         return plan_combined(

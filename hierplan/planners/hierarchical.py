@@ -273,6 +273,8 @@ def plan_hierarchical(
                     "clarabel_time_s": t.extra.get("clarabel_time_s", 0.0)
                     + rc.counts.clarabel_time_s,
                     "pose_paths_skipped": skipped,
+                    "margins_held": None if rc.margins is None else rc.margins.to_dict(),
+                    "margin_levels_tried": rc.levels_tried,
                 }
                 run.record(Attempt("robot_contact", ci, r, k, bool(rc), rc.reason, rc.time_s))
                 run.done(

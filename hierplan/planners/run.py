@@ -155,6 +155,7 @@ def plan_params(scenario: Scenario, planner: str) -> PlanParams:
             "time_limit_s": p.time_limit_s,
             "prehensile": p.prehensile,
             "contact_tolerance": p.contact_tolerance,
+            "margin": p.margin.to_dict(),
         },
     )
 
@@ -187,8 +188,12 @@ def with_parameters(
     poses_per_state: int | None = None,
     surface_discretization: int | None = None,
     time_limit_s: float | None = None,
+    margin: Any = None,
 ) -> Scenario:
     """``scenario`` with planner parameters overridden (``None`` keeps the scenario's).
+
+    ``margin`` is a :class:`~hierplan.scenario_types.Margins` or a number or text that
+    :func:`~hierplan.scenario_types.parse_margins` reads (starting from the scenario's margins).
 
     Raises:
         ValueError: for values out of range (the ranges of the scenario format).
@@ -212,7 +217,17 @@ def with_parameters(
     for name, value, ok, what in checks:
         if value is not None and (isinstance(value, bool) or not ok(value)):
             raise ValueError(f"{name} must be {what}, got {value!r}")
+    from hierplan.scenario_types import Margins, parse_margins
+
+    if margin is not None and not isinstance(margin, Margins):
+        if isinstance(margin, bool) or not isinstance(margin, int | float | str):
+            raise ValueError(f"margin must be Margins, a number or text, got {margin!r}")
+        try:
+            margin = parse_margins(str(margin), scenario.planner.margin)
+        except ValueError as exc:
+            raise ValueError(f"margin: {exc}") from None
     return scenario.with_planner(
+        margin=margin,
         random_seed=seed,
         poses_per_state=poses_per_state,
         surface_discretization=surface_discretization,
@@ -343,17 +358,25 @@ class Guidance:
         return Guidance(admissible if any(split) or grasp else None, witnesses, tuple(split))
 
 
+GRASP_SET_LIMIT = 5000
+"""The most candidate finger sets the graspability test enumerates; beyond it (many fingers on a
+fine discretisation) there is no test, as the planner had none for more than two fingers."""
+
+
 def graspable(scenario: Scenario) -> Callable[[Any], bool] | None:
-    """A test of whether the robot can hold the object alone at a pose: some two of the
-    surface points (the robot-contact stage's discretisation) are accessible there (their
-    finger discs clear of every obstacle), hold the object against gravity with forces within
-    ``max_force`` (eqs. 1-2, fingers only), and force-close with the finger friction, which
-    every prehensile move needs (paper II: "for any stable set of robot contacts, ... possibly
-    subject to additional constraints such as force closure"). Force closure does not depend on
-    the pose: the closing pairs are found once. ``None`` (no test) for more than two fingers,
-    where three points may close when no two do.
+    """A test of whether the robot can hold the object alone at a pose: some set of two up to
+    ``robot.fingers`` of the surface points (the robot-contact stage's discretisation) is
+    accessible there (their finger discs clear of every obstacle), holds the object against
+    gravity with forces within ``max_force`` (eqs. 1-2, fingers only), and force-closes with
+    the finger friction, which every prehensile move needs (paper II: "for any stable set of
+    robot contacts, ... possibly subject to additional constraints such as force closure").
+    The friction and the force bound are the nominal ones, without margins: the test keeps
+    poses out of the object-pose stage, and a grasp that holds only without margins must stay
+    possible (the robot-contact stage falls back to it). Force closure does not depend on the
+    pose: the closing sets are found once. ``None`` (no test) when the sets to enumerate exceed :data:`GRASP_SET_LIMIT`.
     """
     import itertools
+    import math
 
     import numpy as np
 
@@ -364,52 +387,54 @@ def graspable(scenario: Scenario) -> Callable[[Any], bool] | None:
         robot_contact_points,
     )
 
-    if scenario.robot.fingers != 2:
+    n = scenario.robot.fingers
+    if n < 2:
         return None
     poly = scenario.object.polygon
     points = robot_contact_points(poly, scenario.planner.surface_discretization)
+    N = len(points)
+    if sum(math.comb(N, k) for k in range(2, n + 1)) > GRASP_SET_LIMIT:
+        return None
     p_O = np.array([c.p_O for c in points])
     n_O = np.array([c.n_O for c in points])
     mu = scenario.robot.friction
-    pairs = [
-        (a, b)
-        for a, b in itertools.combinations(range(len(points)), 2)
-        if is_force_closure(p_O[[a, b]], -n_O[[a, b]], mu, poly.radius)
+    max_force = scenario.robot.max_force
+    sets = [
+        fs
+        for k in range(2, n + 1)
+        for fs in itertools.combinations(range(N), k)
+        if is_force_closure(p_O[list(fs)], -n_O[list(fs)], mu, poly.radius)
     ]
 
     from hierplan.geometry import rotate_vectors
     from hierplan.programs.force_feasibility import ForceFeasibilitySolver, finger_contact
 
     solver = ForceFeasibilitySolver()
-    holding: dict[tuple[float, int, int], bool] = {}
+    holding: dict[tuple, bool] = {}
 
-    def holds(theta: float, a: int, b: int) -> bool:
-        """Whether the pair ``a, b`` holds the object against gravity within ``max_force`` at
-        orientation ``theta`` (eqs. 1-2 with two fingers and no environment; the answer does
+    def holds(theta: float, fs: tuple[int, ...]) -> bool:
+        """Whether the set ``fs`` holds the object against gravity within ``max_force`` at
+        orientation ``theta`` (eqs. 1-2 with its fingers and no environment; the answer does
         not depend on the position; memoised)."""
-        key = (round(theta % (2.0 * np.pi), 6), a, b)
+        key = (round(theta % (2.0 * np.pi), 6), fs)
         if key not in holding:
-            R_p = rotate_vectors(theta, p_O[[a, b]])
-            R_n = rotate_vectors(theta, -n_O[[a, b]])
-            contacts = [finger_contact(f"f{k}", R_p[k], R_n[k], mu) for k in (0, 1)]
+            R_p = rotate_vectors(theta, p_O[list(fs)])
+            R_n = rotate_vectors(theta, -n_O[list(fs)])
+            contacts = [finger_contact(f"f{k}", R_p[k], R_n[k], mu) for k in range(len(fs))]
             sol = solver.stabilize(
-                contacts,
-                scenario.object.mass,
-                scenario.gravity,
-                np.zeros(2),
-                scenario.robot.max_force,
+                contacts, scenario.object.mass, scenario.gravity, np.zeros(2), max_force
             )
             holding[key] = bool(sol.feasible)
         return holding[key]
 
     def test(X: Any) -> bool:
-        if not pairs:
+        if not sets:
             return False
         ok = accessible_points(scenario, X, FREE, points)
         theta = float(X[2])
-        return any(ok[a] and ok[b] and holds(theta, a, b) for a, b in pairs)
+        return any(all(ok[i] for i in fs) and holds(theta, fs) for fs in sets)
 
-    test.closing_pairs = len(pairs)  # type: ignore[attr-defined]
+    test.closing_pairs = len(sets)  # type: ignore[attr-defined]
     return test
 
 
@@ -514,7 +539,8 @@ def no_path_tried(run: Run) -> str:
         r = run.scenario.robot
         return (
             f"every contact-state path passes through the free state, where the robot cannot "
-            f"hold the object: no two surface points force-close with finger friction "
+            f"hold the object: no {r.fingers if r.fingers > 1 else 2} or fewer surface points "
+            f"force-close with finger friction "
             f"{r.friction:g} ({run.ungraspable_paths} path(s) skipped)"
         )
     return "no contact-state path was tried"

@@ -24,10 +24,16 @@ status other than ``success`` has nothing to verify and is reported as invalid.
 """
 
 from hierplan.validate_plan.geometry import penetration_depths
-from hierplan.validate_plan.report import Tolerances, ValidationReport, Violation
+from hierplan.validate_plan.report import (
+    SmallestMargin,
+    Tolerances,
+    ValidationReport,
+    Violation,
+)
 from hierplan.validate_plan.validate import validate_plan
 
 __all__ = [
+    "SmallestMargin",
     "Tolerances",
     "ValidationReport",
     "Violation",

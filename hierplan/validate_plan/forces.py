@@ -15,6 +15,11 @@
   the cone boundary with the tangential force opposing the point's slip; a sticking contact must
   not move during the motion.
 * **Force bounds**: ``|f| <= robot.max_force`` for every finger.
+* **Margins** (reported, not judged): per step, from its stored forces, the friction margin
+  ``1 - |f_t| / (mu f_n)`` of each sticking contact carrying force (fingers; environment points
+  about their normal, the largest margin over the normals of a vertex-vertex touch), the force
+  margin ``1 - |f| / max_force`` of each finger, and ``k / (m g)`` of a non-prehensile transfer;
+  the report keeps each step's smallest and the plan's.
 * **Stabilisable nodes.** After a transfer the object rests at the new pose with the same
   fingers; unless the next step's forces already certify that (a transit that only removes
   fingers), a linear program (scipy ``linprog``; finger bounds as an inscribed 128-gon) checks
@@ -177,6 +182,7 @@ class ForceChecks(ValidatorBase):
             points.append(p)
             forces.append(F)
             mag = float(np.linalg.norm(F))
+            self.report.margin(i, "force", 1.0 - mag / self.fmax, f"finger {j}")
             if mag > self.fmax * (1 + self.tol.force_bound):
                 self.bad(
                     i, "force_bound", f"finger {j}: |f| = {mag:.6g} N > max_force {self.fmax:g} N"
@@ -192,6 +198,8 @@ class ForceChecks(ValidatorBase):
             n = -NV[f.edge]
             F = np.asarray(f.f_W, dtype=float)
             fn, ft = float(F @ n), float(F @ perp(n))
+            if fn > 1e-9 * max(1.0, self.weight) and self.mu_f > 0.0:
+                self.report.margin(i, "friction", 1.0 - abs(ft) / (self.mu_f * fn), f"finger {j}")
             if fn < -ftol:
                 self.bad(i, "friction", f"finger {j} pulls: normal force {fn:.6g} N < 0")
             elif abs(ft) > self.mu_f * fn + ftol:
@@ -210,6 +218,8 @@ class ForceChecks(ValidatorBase):
             torque += _cross(p - X[:2], F)
         w = np.array([net[0], net[1], torque])
         if m is not None and m.type != "prehensile":
+            if m.k is not None and self.weight > 0.0:
+                self.report.margin(i, "k", m.k / self.weight, "motion")
             if not (m.k is not None and m.k > 0):
                 self.bad(i, "equilibrium", f"eq. (3) needs k > 0, got {m.k}")
             want = (m.k or 0.0) * np.asarray(m.direction, dtype=float)
@@ -299,6 +309,7 @@ class ForceChecks(ValidatorBase):
                             "boundary)",
                         )
                     continue
+            self.friction_margin(i, F, normals, mu, name)
             excess = cone_excess(F, normals, mu)
             if excess > ftol:
                 self.bad(
@@ -307,6 +318,20 @@ class ForceChecks(ValidatorBase):
                     f"{label}: force {np.round(F, 6).tolist()} N is {excess:.3g} N outside the "
                     f"friction cone (mu = {mu:g})",
                 )
+
+
+    def friction_margin(
+        self, i: int, F: np.ndarray, normals: Sequence[np.ndarray], mu: float, where: str
+    ) -> None:
+        """Records the friction margin of a sticking environment force ``F`` (module doc)."""
+        best = None
+        for n in normals:
+            fn, ft = float(F @ n), float(F @ perp(n))
+            if fn > 1e-9 * max(1.0, self.weight) and mu > 0.0:
+                m = 1.0 - abs(ft) / (mu * fn)
+                best = m if best is None else max(best, m)
+        if best is not None:
+            self.report.margin(i, "friction", best, where)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> float:

@@ -62,6 +62,29 @@ class Violation:
         return f"{where}: {self.check}: {self.message}"
 
 
+@dataclass(frozen=True)
+class SmallestMargin:
+    """The smallest margin of one kind over a plan's steps, and where it is.
+
+    Attributes:
+        kind: ``friction`` (``1 - |f_t| / (mu f_n)`` of a sticking contact), ``force``
+            (``1 - |f| / max_force`` of a finger) or ``k`` (eq. (3)'s ``k / (m g)`` of a
+            non-prehensile transfer).
+        value: the margin.
+        step: the step's index.
+        where: the contact (``finger 0``, ``table``) or ``motion``.
+    """
+
+    kind: str
+    value: float
+    step: int
+    where: str
+
+    def __str__(self) -> str:
+        unit = " m g" if self.kind == "k" else ""
+        return f"{self.kind} {self.value:.3f}{unit} (step {self.step}, {self.where})"
+
+
 @dataclass
 class ValidationReport:
     """The result of :func:`validate_plan`; truthy when the plan breaks no rule.
@@ -73,6 +96,9 @@ class ValidationReport:
         max_penetration: largest penetration depth seen (m), over poses and motion samples.
         samples: poses checked for penetration.
         lp_checks: stabilisability linear programs solved.
+        step_margins: per step, its margins computed from its stored forces (``friction``,
+            ``force``, ``k``; ``None`` where nothing counts).
+        smallest: the smallest margin of each kind over the steps (:class:`SmallestMargin`).
     """
 
     violations: list[Violation] = field(default_factory=list)
@@ -81,6 +107,22 @@ class ValidationReport:
     max_penetration: float = 0.0
     samples: int = 0
     lp_checks: int = 0
+    step_margins: dict[int, dict[str, float | None]] = field(default_factory=dict)
+    smallest: dict[str, SmallestMargin] = field(default_factory=dict)
+
+    def margin(self, step: int, kind: str, value: float, where: str) -> None:
+        """Records a margin of ``step``, keeping the step's and the plan's smallest."""
+        m = self.step_margins.setdefault(step, {"friction": None, "force": None, "k": None})
+        if m[kind] is None or value < m[kind]:
+            m[kind] = value
+        best = self.smallest.get(kind)
+        if best is None or value < best.value:
+            self.smallest[kind] = SmallestMargin(kind, value, step, where)
+
+    def margins_summary(self) -> str:
+        """``smallest margins: friction 0.200 (step 3, finger 0), ...`` (empty without any)."""
+        parts = [str(self.smallest[k]) for k in ("friction", "force", "k") if k in self.smallest]
+        return "smallest margins: " + ", ".join(parts) if parts else ""
 
     def __bool__(self) -> bool:
         return not self.violations
@@ -90,10 +132,11 @@ class ValidationReport:
 
     def summary(self) -> str:
         if self:
+            margins = self.margins_summary()
             return (
                 f"valid: {self.steps} steps; largest relative wrench residual "
                 f"{self.max_equilibrium_residual:.2g}, largest penetration "
                 f"{self.max_penetration:.2g} m over {self.samples} poses; "
-                f"{self.lp_checks} stabilisability LPs"
+                f"{self.lp_checks} stabilisability LPs" + (f"; {margins}" if margins else "")
             )
         return f"invalid: {len(self.violations)} violation(s) in {self.steps} steps"

@@ -51,6 +51,7 @@ from hierplan.planners.robot_contact.search import (
     fewest_steps_path,
     finger_count,
     plan_robot_contacts,
+    step_cost,
 )
 from hierplan.planners.robot_contact.space import RobotContactSpace, robot_contact_space
 
@@ -80,5 +81,6 @@ __all__ = [
     "polar_directions",
     "robot_contact_points",
     "robot_contact_space",
+    "step_cost",
     "transfer_setup",
 ]

@@ -32,6 +32,18 @@ Transfer tests
     ``prehensile`` that starts in a contact state is tested as a pushed translation when it keeps
     the angle (else it has no transfers).
     Both transfer tests are monotone in the finger set, as above.
+
+Margins
+    The context's :class:`~hierplan.scenario_types.Margins` are data of the same programs:
+    sticking contacts (fingers and environment) get the friction coefficient
+    ``(1 - friction) mu`` (sliding contacts keep ``mu``, the physics of the slip), fingers the
+    bound ``(1 - force) max_force`` and eq. (3) ``k_min = k m g`` (at least the paper's
+    ``1e-3 m g``). A transfer with ``transfer_poses > 1`` is tested at its start and at that many
+    evenly spaced poses up to its end: the same finger points on the object, the environment
+    contacts of the start state recomputed at each pose with the motion's modes; every pose
+    must pass. The bounds, the monotone inference and the shared answers hold unchanged (the
+    memo keys carry the narrowed coefficients and the sampled poses).
+    :func:`solution_margins` measures the margins a solution keeps, against the nominal data.
 """
 
 from __future__ import annotations
@@ -68,7 +80,7 @@ from hierplan.programs.force_feasibility import (
 )
 
 if TYPE_CHECKING:
-    from hierplan.scenario import Scenario
+    from hierplan.scenario import Margins, Scenario
 
 
 @dataclass(eq=False)
@@ -86,6 +98,7 @@ class PoseData:
     bound: Bound | None = None
     stable: dict[FingerSet, bool] = field(default_factory=dict)
     solutions: dict[FingerSet, ForceSolution] = field(default_factory=dict)
+    shared: dict[FingerSet, ForceSolution] = field(default_factory=dict)
 
     @property
     def accessible_indices(self) -> list[int]:
@@ -116,16 +129,23 @@ class Context:
         finger_radius: float,
         solver: ForceFeasibilitySolver,
         budget: Budget,
+        margins: Margins | None = None,
     ) -> None:
         self.scenario = scenario
         self.points = points
         self.finger_radius = finger_radius
         self.solver = solver
         self.budget = budget
+        self.margins = m = scenario.planner.margin if margins is None else margins
         self.mass = scenario.object.mass
         self.gravity = scenario.gravity
-        self.max_force = scenario.robot.max_force
-        self.mu_finger = scenario.robot.friction
+        self.max_force_nominal = scenario.robot.max_force
+        self.mu_finger_nominal = scenario.robot.friction
+        self.max_force = (1.0 - m.force) * scenario.robot.max_force
+        self.mu_finger = (1.0 - m.friction) * scenario.robot.friction
+        self.k_fraction = max(K_MIN_FRACTION, m.k)
+        mg = self.mass * self.gravity
+        self.k_min = self.k_fraction * mg if mg > 0.0 else None
         self.inferred = 0
         self.refuted = 0
         self.numerical_failures = 0
@@ -149,7 +169,35 @@ class Context:
             return None
         extra = ("grasp",) if tr.prehensile else tuple(_round(tr.motion.direction))
         contacts = [] if tr.prehensile else tr.env
-        return self._transfer_memo.setdefault(force_key(pd.X, contacts, extra), {})
+        key = force_key(pd.X, contacts, extra)
+        if tr.samples:
+            key = (key, tuple(force_key(X, env, extra) for X, env in tr.samples))
+        return self._transfer_memo.setdefault(key, {})
+
+    def narrowed(self, contacts: Iterable[ForceContact]) -> list[ForceContact]:
+        """``contacts`` with the friction margin: sticking ones get ``(1 - friction) mu``."""
+        f = 1.0 - self.margins.friction
+        if f == 1.0:
+            return list(contacts)
+        return [
+            ForceContact(c.name, c.p_W, c.n_W, c.mu * f, c.kind, c.mode)
+            if c.mode == "sticking"
+            else c
+            for c in contacts
+        ]
+
+    def fingers_at(self, X: np.ndarray, fs: FingerSet) -> list[ForceContact]:
+        """The finger contacts of ``fs`` (points fixed on the object) at pose ``X``."""
+        idx = list(fs)
+        p_W = transform_points(X, self._p_O[idx])
+        n_W = -rotate_vectors(X[2], self._n_O[idx])
+        return [
+            finger_contact(f"c{i}", p_W[k], n_W[k], self.mu_finger) for k, i in enumerate(idx)
+        ]
+
+    def environment(self, X: np.ndarray, state: ContactState, motion: Motion | None = None):
+        """The narrowed environment contacts of ``state`` at ``X`` (modes of ``motion``)."""
+        return self.narrowed(environment_force_contacts(self.scenario, X, state, motion))
 
     def pose_data(self, index: int, X_WO: Pose, state: ContactState) -> PoseData:
         X = np.asarray(X_WO, dtype=float)
@@ -160,7 +208,7 @@ class Context:
             int(i): finger_contact(f"c{i}", p_W[i], n_in_W[i], self.mu_finger)
             for i in np.flatnonzero(acc)
         }
-        env = environment_force_contacts(self.scenario, X, state)
+        env = self.environment(X, state)
         pd = PoseData(index, X, state, env, p_W, n_in_W, acc, fingers)
         pd.bound = self.bound(pd, env, None)
         return pd
@@ -176,7 +224,7 @@ class Context:
             d = np.array([direction[0], direction[1], direction[2] / R])
             along = lam @ d
             keep = along >= 0.0
-            lam, rhs = lam[keep], rhs[keep] + K_MIN_FRACTION * mg * along[keep]
+            lam, rhs = lam[keep], rhs[keep] + self.k_fraction * mg * along[keep]
         h = finger_support(lam, pd.p_W, pd.n_in_W, self.mu_finger, self.max_force, pd.X[:2], R)
         return Bound(h, rhs - CERTIFICATE_MARGIN * max(1.0, mg))
 
@@ -201,6 +249,9 @@ class Context:
                 if known is not None:
                     pd.stable[fs] = known
                     self.reused += 1
+                    shared = memo.get(("sol", fs))
+                    if shared is not None:
+                        pd.shared[fs] = shared
                     continue
                 if any(pd.stable[fs[:i] + fs[i + 1 :]] for i in range(size)):
                     pd.stable[fs] = True
@@ -211,7 +262,7 @@ class Context:
                     self.refuted += 1
                     continue
                 sol = self.stabilize(pd, fs)
-                pd.solutions[fs] = sol
+                pd.solutions[fs] = memo[("sol", fs)] = sol
                 pd.stable[fs] = memo[fs] = self.count(sol)
 
     def force_closure(self, fs: FingerSet) -> bool:
@@ -223,6 +274,59 @@ class Context:
                 self.scenario.object.polygon.radius,
             )
         return self._fc[fs]
+
+
+def solution_margins(
+    ctx: Context, sol: ForceSolution
+) -> tuple[float | None, float | None]:
+    """The friction and force margins a feasible solution keeps, against the nominal data.
+
+    Friction: ``1 - max |f_t| / (mu f_n)`` over the sticking contacts that carry force (``mu``
+    the scenario's: the finger friction, the obstacle's); force: ``1 - max |f| / max_force``
+    over the fingers. ``None`` where no contact counts (no loaded sticking contact, no finger).
+    """
+    f_C = sol.f_C
+    scale = 1e-9 * max(1.0, ctx.mass * ctx.gravity)
+    fric: float | None = None
+    force: float | None = None
+    for c, (fn, ft) in zip(sol.contacts, f_C, strict=True):
+        finger = c.kind == "finger"
+        if finger:
+            u = math.hypot(fn, ft) / ctx.max_force_nominal
+            force = 1.0 - u if force is None else min(force, 1.0 - u)
+        if c.mode != "sticking" or fn <= scale:
+            continue
+        mu = ctx.mu_finger_nominal if finger else ctx.scenario.friction[c.name.rsplit(":", 1)[0]]
+        if mu <= 0.0:
+            continue
+        m = 1.0 - abs(ft) / (mu * fn)
+        fric = m if fric is None else min(fric, m)
+    return fric, force
+
+
+ROBUST_ENOUGH = 0.5
+"""A step whose friction and force margins are both at least this is robust enough: the search
+prefers it to a less robust one, and ranks robust-enough steps by their finger count alone."""
+
+
+def margin_shortfall(margins: tuple[float | None, float | None] | None) -> float:
+    """How far a step's friction and force margins fall short of :data:`ROBUST_ENOUGH`, in
+    ``[0, 1]`` (``None``, an unknown solution: 1; a margin that does not apply counts as 1).
+
+    >>> margin_shortfall((0.6, 0.9)), margin_shortfall((0.25, None)), margin_shortfall(None)
+    (0.0, 0.5, 1.0)
+    """
+    if margins is None:
+        return 1.0
+    m = min(1.0 if x is None else x for x in margins)
+    return min(1.0, max(0.0, 1.0 - m / ROBUST_ENOUGH))
+
+
+def _marginal(ctx: Context, tr: Transfer, subs: list[FingerSet]) -> bool:
+    """Whether every feasible subset among ``subs`` with forces known keeps less margin than
+    :data:`ROBUST_ENOUGH` (and at least one has forces known)."""
+    known = [tr.solutions[s] for s in subs if s in tr.solutions and tr.solutions[s].feasible]
+    return bool(known) and all(margin_shortfall(solution_margins(ctx, x)) > 0.0 for x in known)
 
 
 def _round(v: Iterable[float]) -> tuple[float, ...]:
@@ -274,7 +378,9 @@ class Transfer:
     bound: Bound | None = None
     feasible: dict[FingerSet, bool] = field(default_factory=dict)
     solutions: dict[FingerSet, ForceSolution] = field(default_factory=dict)
+    shared: dict[FingerSet, ForceSolution] = field(default_factory=dict)
     memo: dict[FingerSet, bool] | None = None
+    samples: list[tuple[np.ndarray, list[ForceContact]]] = field(default_factory=list)
 
     @property
     def report_type(self) -> str:
@@ -292,7 +398,7 @@ def transfer_setup(ctx: Context, j: int, pd: PoseData, motion: Motion) -> Transf
     free = not pd.state
     allowed = ctx.scenario.planner.prehensile
     if free and allowed:
-        return Transfer(j, motion, True, [], "")
+        return _with_samples(ctx, Transfer(j, motion, True, [], ""), pd)
     if motion.type == "prehensile":
         if free:
             return Transfer(j, motion, True, None, "prehensile moves are disabled by the scenario")
@@ -309,7 +415,25 @@ def transfer_setup(ctx: Context, j: int, pd: PoseData, motion: Motion) -> Transf
     env, why = _motion_environment(ctx.scenario, pd, motion)
     if env is None:
         return Transfer(j, motion, False, None, f"the motion is not realisable: {why}")
-    return Transfer(j, motion, False, env, "")
+    return _with_samples(ctx, Transfer(j, motion, False, ctx.narrowed(env), ""), pd)
+
+
+def _with_samples(ctx: Context, tr: Transfer, pd: PoseData) -> Transfer:
+    """``tr`` with the poses after its start where its forces are tested too (module doc):
+    ``transfer_poses - 1`` evenly spaced up to the end, each with its environment contacts (a
+    pose where they cannot be recomputed, a contact penetrating there, is left out)."""
+    n = ctx.margins.transfer_poses
+    for i in range(1, n):
+        X = np.asarray(tr.motion.pose_at(i / (n - 1)), dtype=float)
+        if tr.prehensile:
+            tr.samples.append((X, []))
+            continue
+        try:
+            env = ctx.environment(X, pd.state, tr.motion)
+        except ValueError:
+            continue
+        tr.samples.append((X, env))
+    return tr
 
 
 def _motion_environment(
@@ -330,11 +454,27 @@ def _motion_environment(
 
 
 def transfer_solve(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -> ForceSolution:
+    """The forces of transfer ``tr`` with fingers ``fs`` at its start."""
+    return _solve_at(ctx, tr, pd.X, tr.env, [pd.fingers[i] for i in fs])
+
+
+def _solve_at(
+    ctx: Context,
+    tr: Transfer,
+    X: np.ndarray,
+    env: list[ForceContact] | None,
+    fingers: list[ForceContact],
+) -> ForceSolution:
     if tr.prehensile:
-        return ctx.stabilize(pd, fs, with_env=False)
-    contacts = tr.env + [pd.fingers[i] for i in fs]
+        return ctx.solver.stabilize(fingers, ctx.mass, ctx.gravity, X[:2], ctx.max_force)
     return ctx.solver.move(
-        contacts, ctx.mass, ctx.gravity, pd.X[:2], ctx.max_force, tr.motion.direction
+        (env or []) + fingers,
+        ctx.mass,
+        ctx.gravity,
+        X[:2],
+        ctx.max_force,
+        tr.motion.direction,
+        ctx.k_min,
     )
 
 
@@ -350,10 +490,20 @@ def transfer_feasible(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -
     if known is not None:
         ctx.reused += 1
         tr.feasible[fs] = known
+        shared = tr.memo.get(("sol", fs))  # type: ignore[call-overload]
+        if shared is not None:
+            tr.shared[fs] = shared
         return known
-    if any(tr.feasible.get(fs[:i] + fs[i + 1 :], False) for i in range(len(fs))):
+    subs = [fs[:i] + fs[i + 1 :] for i in range(len(fs))]
+    if any(tr.feasible.get(sub, False) for sub in subs):
         ctx.inferred += 1
-        tr.feasible[fs] = True
+        tr.feasible[fs] = tr.memo[fs] = True
+        if not ctx.margins.is_none and _marginal(ctx, tr, subs):
+            # more fingers may add margin where the subsets' forces are marginal: their own
+            # forces at the start (feasibility is known), for the search's ranking
+            sol = transfer_solve(ctx, tr, pd, fs)
+            if ctx.count(sol):
+                tr.solutions[fs] = tr.memo[("sol", fs)] = sol  # type: ignore[index]
         return True
     if tr.prehensile and not ctx.force_closure(fs):
         tr.feasible[fs] = False
@@ -365,6 +515,11 @@ def transfer_feasible(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -
         tr.feasible[fs] = False
         return False
     sol = transfer_solve(ctx, tr, pd, fs)
-    tr.solutions[fs] = sol
-    tr.feasible[fs] = tr.memo[fs] = ctx.count(sol)
-    return tr.feasible[fs]
+    tr.solutions[fs] = tr.memo[("sol", fs)] = sol  # type: ignore[index]
+    ok = ctx.count(sol)
+    for X, env in tr.samples if ok else ():
+        if not ctx.count(_solve_at(ctx, tr, X, env, ctx.fingers_at(X, fs))):
+            ok = False
+            break
+    tr.feasible[fs] = tr.memo[fs] = ok
+    return ok

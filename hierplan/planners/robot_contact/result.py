@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import networkx as nx
 import numpy as np
@@ -18,6 +18,9 @@ import numpy as np
 from hierplan.contacts import ContactState, state_to_list
 from hierplan.motion import Motion
 from hierplan.planners.robot_contact.discretization import Fingers, Node, RobotContactPoint
+
+if TYPE_CHECKING:
+    from hierplan.scenario import Margins
 
 StepKind = Literal["start", "transit", "transfer"]
 
@@ -96,6 +99,9 @@ class RobotContactStep:
         motion: the motion of a transfer, else ``None``.
         motion_type: ``translation``, ``rotation`` or ``prehensile`` (transfers).
         k: eq. (3)'s scale of a non-prehensile transfer.
+        margins: the margins the step's forces keep against the nominal friction and
+            ``max_force`` (``friction``, ``force``, ``k`` as a fraction of ``m g``; ``None``
+            where nothing counts), the plan file's ``margins``.
     """
 
     kind: StepKind
@@ -107,6 +113,7 @@ class RobotContactStep:
     motion: Motion | None = None
     motion_type: str | None = None
     k: float | None = None
+    margins: dict[str, float | None] | None = None
 
     @property
     def finger_points(self) -> Fingers:
@@ -146,6 +153,7 @@ class RobotContactStep:
             "fingers": [None if f is None else f.to_dict() for f in self.fingers],
             "environment": [e.to_dict() for e in self.environment],
             "motion": motion,
+            "margins": self.margins,
             "pose_index": int(self.pose_index),
         }
 
@@ -217,6 +225,8 @@ class RobotContactResult:
         time_s: wall time of the stage.
         points: the robot contact points of the discretisation.
         stage: always ``robot_contact``.
+        margins: the margins the programs kept (``None``: not recorded).
+        levels_tried: how many margin levels the stage planned with (1 when the first held).
     """
 
     status: RobotContactStatus
@@ -227,6 +237,8 @@ class RobotContactResult:
     time_s: float
     points: tuple[RobotContactPoint, ...] = ()
     stage: str = "robot_contact"
+    margins: Margins | None = None
+    levels_tried: int = 1
 
     def __bool__(self) -> bool:
         return self.status is RobotContactStatus.FOUND

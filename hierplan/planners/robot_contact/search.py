@@ -5,17 +5,27 @@ classifies every pose's finger sets, adds the nodes, transits and transfers, sea
 explains a failure and solves the forces of the steps of the path found.
 
 Search
-    Fewest steps from ``(0, (None, ..))`` to ``(m, (None, ..))``; among those, the fewest finger
-    contacts summed over the states visited (no forces are needed to rank paths, so no program is
-    solved for it). The minimum-norm forces of the path's steps are then solved for the exact
-    finger sets (unless a solve already gave them).
+    Fewest steps from ``(0, (None, ..))`` to ``(m, (None, ..))``; among those, the most robust
+    (the least summed shortfall of each step's margins below ``ROBUST_ENOUGH``, see
+    :func:`step_cost`), then the fewest finger contacts summed over the states visited. The
+    margins are read from the solutions the graph's tests already have (an answer inferred from
+    a feasible subset takes the subset's), so no program is solved for the ranking. The
+    minimum-norm forces of the path's steps are then solved for the exact finger sets (unless a
+    solve already gave them).
+
+Margins
+    The stage plans with the scenario's margins (``planner.margin``); when they admit no path it
+    plans again without margins (the paper's planner), and if that finds one, with half the
+    margins, and keeps the most robust that held (:meth:`Margins.fallbacks`): a task feasible
+    only without margins still plans. The result records the margins that held.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Hashable, Sequence
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import networkx as nx
 import numpy as np
@@ -36,6 +46,8 @@ from hierplan.planners.robot_contact.feasibility import (
     Context,
     PoseData,
     Transfer,
+    margin_shortfall,
+    solution_margins,
     transfer_setup,
     transfer_solve,
 )
@@ -52,7 +64,8 @@ from hierplan.planners.robot_contact.result import (
 from hierplan.programs.force_feasibility import ForceFeasibilitySolver, ForceSolution
 
 if TYPE_CHECKING:
-    from hierplan.scenario import Scenario
+    from hierplan.scenario import Margins, Scenario
+
 
 
 class PoseNodeLike(Protocol):
@@ -93,6 +106,7 @@ def plan_robot_contacts(
     finger_radius: float = FINGER_RADIUS,
     solver: ForceFeasibilitySolver | None = None,
     time_limit_s: float | None = None,
+    margins: Margins | None = None,
 ) -> RobotContactResult:
     """Builds the robot contact graph over a pose path and searches it (paper IV-C).
 
@@ -105,9 +119,11 @@ def plan_robot_contacts(
         solver: a force solver to reuse (its counters keep running); a new one by default.
         time_limit_s: wall-clock budget (default: ``scenario.planner.time_limit_s``); the
             result is TIMEOUT when it runs out.
+        margins: the margins to plan with first (default: ``scenario.planner.margin``); the
+            stage falls back to fewer (module doc).
 
     Returns:
-        The result; its status says whether a path was found.
+        The result; its status says whether a path was found, its ``margins`` with which.
 
     Raises:
         ValueError: for a malformed pose path (length mismatch, motions that do not join the
@@ -115,13 +131,65 @@ def plan_robot_contacts(
     """
     t0 = time.perf_counter()
     _check_path(poses, motions)
-    n_c = surface_discretization or scenario.planner.surface_discretization
-    points = robot_contact_points(scenario.object.polygon, n_c)
     solver = solver or ForceFeasibilitySolver()
-    solved0, clar0, total0 = solver.programs_solved, solver.clarabel_time_s, solver.total_time_s
     if time_limit_s is None:
         time_limit_s = scenario.planner.time_limit_s
-    ctx = Context(scenario, points, finger_radius, solver, Budget(time_limit_s))
+    first = scenario.planner.margin if margins is None else margins
+    levels = first.fallbacks()
+    # the margins first, then none; if none holds, the ones between
+    order = [levels[0], levels[-1], *levels[1:-1]] if len(levels) > 2 else list(levels)
+    best: RobotContactResult | None = None
+    runs: list[RobotContactResult] = []
+    for i, m in enumerate(order):
+        left = time_limit_s - (time.perf_counter() - t0)
+        rc = _plan_at(scenario, poses, motions, n_c=surface_discretization,
+                      finger_radius=finger_radius, solver=solver, time_limit_s=left,
+                      margins=m)  # fmt: skip
+        runs.append(rc)
+        if rc.status is RobotContactStatus.TIMEOUT:
+            best = best if best else rc
+            break
+        if rc or best is None or i == 1:
+            best = rc  # a later level that holds is more robust than none; else none's reason
+        if (i == 0 and rc) or (i == 1 and not rc):
+            break
+    assert best is not None
+    return _summed(best, runs, time.perf_counter() - t0)
+
+
+def _summed(
+    rc: RobotContactResult, runs: list[RobotContactResult], time_s: float
+) -> RobotContactResult:
+    """``rc`` with the solver effort of every run (``runs``) and the whole wall time."""
+    if len(runs) == 1:
+        return rc
+    c = rc.counts
+    counts = dataclasses.replace(
+        c,
+        programs_solved=sum(r.counts.programs_solved for r in runs),
+        clarabel_time_s=sum(r.counts.clarabel_time_s for r in runs),
+        solver_time_s=sum(r.counts.solver_time_s for r in runs),
+    )
+    return dataclasses.replace(rc, counts=counts, time_s=time_s, levels_tried=len(runs))
+
+
+def _plan_at(
+    scenario: Scenario,
+    poses: Sequence[PoseNodeLike],
+    motions: Sequence[Motion],
+    *,
+    n_c: int | None,
+    finger_radius: float,
+    solver: ForceFeasibilitySolver,
+    time_limit_s: float,
+    margins: Margins,
+) -> RobotContactResult:
+    """:func:`plan_robot_contacts` with ``margins`` only."""
+    t0 = time.perf_counter()
+    n_c = n_c or scenario.planner.surface_discretization
+    points = robot_contact_points(scenario.object.polygon, n_c)
+    solved0, clar0, total0 = solver.programs_solved, solver.clarabel_time_s, solver.total_time_s
+    ctx = Context(scenario, points, finger_radius, solver, Budget(time_limit_s), margins)
     n = scenario.robot.fingers
     G = nx.DiGraph()
     pds: list[PoseData] = []
@@ -144,7 +212,7 @@ def plan_robot_contacts(
             solver_time_s=solver.total_time_s - total0,
         )
         return RobotContactResult(
-            status, reason, G, steps, c, time.perf_counter() - t0, points=points
+            status, reason, G, steps, c, time.perf_counter() - t0, points=points, margins=margins
         )
 
     try:
@@ -181,7 +249,7 @@ def plan_robot_contacts(
                 f"fingers in contact state {state_to_str(pd.state)}{why}",
                 [],
             )
-    path = fewest_steps_path(G, start, goal, finger_count)
+    path = fewest_steps_path(G, start, goal, finger_count, step_cost(ctx, pds, transfers))
     if path is None:
         return finish(
             RobotContactStatus.NO_PATH, _no_path_reason(G, start, transfers, pds, ctx.max_force), []
@@ -208,30 +276,87 @@ def finger_count(v: Node) -> int:
 
 
 def fewest_steps_path(
-    G: nx.DiGraph, source: Hashable, target: Hashable, node_cost: Callable[[Hashable], float]
+    G: nx.DiGraph,
+    source: Hashable,
+    target: Hashable,
+    node_cost: Callable[[Hashable], float],
+    edge_cost: Callable[[Hashable, Hashable, dict[str, Any]], float] | None = None,
+    edge_cost_max: float = 1.0,
 ) -> list | None:
     """A path with the fewest edges from ``source`` to ``target``; among those, the least
-    summed ``node_cost`` (>= 0) of the nodes after ``source``. ``None`` if there is none.
+    summed ``(n + 1) edge_cost`` (each in ``[0, edge_cost_max]``) plus ``node_cost`` (>= 0) of
+    the nodes after ``source``, ``n`` the largest node cost. ``None`` if there is none.
 
-    ``networkx`` Dijkstra with edge weight ``B + node_cost(v)`` for an edge into ``v``, ``B``
-    larger than any path's summed node cost (``1 + |V| max node_cost``): a path with fewer edges
-    always weighs less, so the order is exactly lexicographic (steps, cost).
+    ``networkx`` Dijkstra with edge weight ``B + (n + 1) edge_cost(u, v, d) + node_cost(v)``
+    for an edge into ``v``, ``B`` larger than any path's summed costs: a path with fewer edges
+    always weighs less, so steps come first exactly; an edge cost outweighs a node cost
+    of up to ``n`` on its edge.
 
     >>> G = nx.DiGraph([("s", "a"), ("s", "b"), ("a", "t"), ("b", "t"), ("s", "c"), ("c", "d")])
     >>> G.add_edge("d", "t")
     >>> fewest_steps_path(G, "s", "t", lambda v: {"a": 2, "b": 1}.get(v, 0))
     ['s', 'b', 't']
+    >>> fewest_steps_path(G, "s", "t", lambda v: {"a": 2, "b": 1}.get(v, 0),
+    ...                   lambda u, v, d: 0.5 if v == "b" else 0.0)
+    ['s', 'a', 't']
     >>> fewest_steps_path(G, "t", "s", lambda v: 0) is None
     True
     """
     if source not in G or target not in G:
         return None
     cost = {v: node_cost(v) for v in G}
-    big = 1.0 + len(cost) * max(cost.values(), default=0.0)
+    n = max(cost.values(), default=0.0)
+    w_e = (n + 1.0) * edge_cost_max if edge_cost is not None else 0.0
+    big = 1.0 + len(cost) * (n + w_e)
+
+    def weight(u: Hashable, v: Hashable, d: dict[str, Any]) -> float:
+        if edge_cost is None:
+            return big + cost[v]
+        return big + (n + 1.0) * edge_cost(u, v, d) + cost[v]
+
     try:
-        return nx.dijkstra_path(G, source, target, weight=lambda u, v, d: big + cost[v])
+        return nx.dijkstra_path(G, source, target, weight=weight)
     except nx.NetworkXNoPath:
         return None
+
+
+def step_cost(
+    ctx: Context, pds: Sequence[PoseData], transfers: Sequence[Transfer]
+) -> Callable[[Node, Node, dict[str, Any]], float]:
+    """The robustness cost of an RCG edge for :func:`fewest_steps_path`: the
+    :func:`~hierplan.planners.robot_contact.feasibility.margin_shortfall` of the forces of the
+    step it makes (a transfer's at its start, a transit's holding the state reached), from the
+    solutions the tests have (their own, or shared from an equal pose). A finger set answered
+    without forces (inferred from a feasible subset) takes the best of its subsets'; none known
+    at all: 0. Memoised per pose or motion and finger set.
+    """
+    memo: dict[tuple, float] = {}
+
+    def margins_of(sols: dict[FingerSet, ForceSolution], fs: FingerSet) -> float:
+        sol = sols.get(fs)
+        if sol is not None and sol.feasible:
+            return margin_shortfall(solution_margins(ctx, sol))
+        best = None
+        for i in range(len(fs)):
+            c = margins_of(sols, fs[:i] + fs[i + 1 :]) if fs else None
+            best = c if best is None else min(best, c)
+        return 0.0 if best is None else best
+
+    def cost(u: Node, v: Node, d: dict[str, Any]) -> float:
+        fs = _key(v[1])
+        if d.get("kind") == "transfer":
+            key = ("t", d["motion"], fs)
+            tr = transfers[d["motion"]]
+            sols = {**tr.shared, **tr.solutions}
+        else:
+            key = ("p", v[0], fs)
+            sols = {**pds[v[0]].shared, **pds[v[0]].solutions}
+        c = memo.get(key)
+        if c is None:
+            c = memo[key] = margins_of(sols, fs)
+        return c
+
+    return cost
 
 
 def _no_path_reason(
@@ -339,6 +464,14 @@ def _make_step(
         EnvironmentStep(e.name.rsplit(":", 1)[0], e.p_W.copy(), np.array(sol.force(e.name)), e.mode)
         for e in env_contacts
     )
+    fric, force = solution_margins(ctx, sol)
+    k = None if tr is None or tr.prehensile else sol.k
+    mg = ctx.mass * ctx.gravity
+    margins = {
+        "friction": fric,
+        "force": force,
+        "k": None if k is None or mg <= 0.0 else float(k) / mg,
+    }
     return RobotContactStep(
         kind=kind,
         pose_index=pd.index,
@@ -348,5 +481,6 @@ def _make_step(
         environment=env,
         motion=None if tr is None else tr.motion,
         motion_type=None if tr is None else tr.report_type,
-        k=None if tr is None or tr.prehensile else sol.k,
+        k=k,
+        margins=margins,
     )

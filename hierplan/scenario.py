@@ -45,6 +45,7 @@ from hierplan.scenario_types import (
 )
 
 __all__ = [
+    "MARGIN_RANGES",
     "MAX_FILE_BYTES",
     "MAX_OBSTACLES",
     "MAX_POLYGON_VERTICES",

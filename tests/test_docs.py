@@ -42,6 +42,7 @@ def documented_keys() -> set[str]:
     sorted(
         {*sc._TOP_KEYS, *sc._OBJECT_KEYS, *sc._OBSTACLE_KEYS, *sc._ROBOT_KEYS}
         | {f.name for f in dataclasses.fields(sc.PlannerParams)}
+        | set(sc.MARGIN_RANGES)
     ),
 )
 def test_scenario_reference_documents_every_key(key):
@@ -50,8 +51,12 @@ def test_scenario_reference_documents_every_key(key):
 
 def test_documented_planner_defaults_match_the_code():
     rows = dict(re.findall(r"^\| `([a-z_]+)` \| [a-z]+ \| `([^`]+)` \|", SCENARIOS, re.M))
-    for f in dataclasses.fields(sc.PlannerParams):
-        default = f.default
+    margin = sc.Margins()
+    for f in [*dataclasses.fields(sc.PlannerParams), *dataclasses.fields(sc.Margins)]:
+        if f.name == "margin":
+            assert rows[f.name] == "{}"  # its fields are rows of their own
+            continue
+        default = f.default if f.name not in sc.MARGIN_RANGES else getattr(margin, f.name)
         shown = rows[f.name]
         if isinstance(default, bool):
             assert shown == str(default).lower()

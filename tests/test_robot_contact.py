@@ -44,13 +44,14 @@ from hierplan.planners.robot_contact import (
     robot_contact_space,
 )
 from hierplan.programs.force_feasibility import (
+    ForceContact,
     build_motion_program,
     build_stabilization_program,
     environment_force_contacts,
     finger_contact,
     solve,
 )
-from hierplan.scenario import Scenario
+from hierplan.scenario import Margins, Scenario
 from hierplan.validate_plan import validate_plan
 
 EQ_TOL = 1e-6
@@ -319,14 +320,31 @@ def _independent_accessible(sc: Scenario, X: np.ndarray, state, p) -> bool:
 # ----------------------------------------------------------------- graph against brute force
 
 
-def _brute_force_nodes(sc: Scenario, poses: list[PN], count: int) -> set:
-    """Every accessible, stabilisable ordered finger tuple, each solved with a fresh program."""
+MARGINS = [Margins.none(), Margins(0.2, 0.2, 0.05, 1)]
+
+
+def _narrowed(env: list, m: Margins) -> list:
+    """``env`` with the friction margin on sticking contacts, built afresh."""
+    return [
+        ForceContact(c.name, c.p_W, c.n_W, c.mu * (1 - m.friction), c.kind, c.mode)
+        if c.mode == "sticking"
+        else c
+        for c in env
+    ]
+
+
+def _brute_force_nodes(
+    sc: Scenario, poses: list[PN], count: int, m: Margins = Margins.none()
+) -> set:
+    """Every accessible, stabilisable ordered finger tuple, each solved with a fresh program
+    (with margins ``m``: narrowed sticking friction, lower force bound)."""
     pts = robot_contact_points(sc.object.polygon, count)
     nodes = set()
+    mu_f, fmax = sc.robot.friction * (1 - m.friction), sc.robot.max_force * (1 - m.force)
     for j, pn in enumerate(poses):
         X = np.asarray(pn.pose)
         acc = [_independent_accessible(sc, X, pn.state, p) for p in pts]
-        env = environment_force_contacts(sc, X, pn.state)
+        env = _narrowed(environment_force_contacts(sc, X, pn.state), m)
         for c in itertools.product([None, *range(count)], repeat=sc.robot.fingers):
             used = [i for i in c if i is not None]
             if len(set(used)) != len(used) or not all(acc[i] for i in used):
@@ -334,24 +352,23 @@ def _brute_force_nodes(sc: Scenario, poses: list[PN], count: int) -> set:
             fingers = []
             for i in used:
                 p_W, n_W, _ = _edge_geometry(sc, X, pts[i].edge, pts[i].s)
-                fingers.append(finger_contact(f"f{i}", p_W, n_W, sc.robot.friction))
-            h = build_stabilization_program(
-                env + fingers, sc.object.mass, sc.gravity, X[:2], sc.robot.max_force
-            )
+                fingers.append(finger_contact(f"f{i}", p_W, n_W, mu_f))
+            h = build_stabilization_program(env + fingers, sc.object.mass, sc.gravity, X[:2], fmax)
             if solve(h, diagnose=False).feasible:
                 nodes.add((j, c))
     return nodes
 
 
+@pytest.mark.parametrize("margins", MARGINS, ids=["none", "margins"])
 @pytest.mark.parametrize("which", ["tumble", "shelf"])
-def test_nodes_equal_brute_force_and_fewer_programs_are_solved(which, request):
+def test_nodes_equal_brute_force_and_fewer_programs_are_solved(which, margins, request):
     sc = request.getfixturevalue(which)
     # Small: 4 poses, 8 points. The shelf's are the slide's end, the lift and the carry.
     poses, motions = tumble_path(sc, 3) if which == "tumble" else shelf_path(sc)
     if which == "shelf":
         poses, motions = poses[3:7], motions[3:6]
-    r = plan_robot_contacts(sc, poses, motions, surface_discretization=8)
-    expected = _brute_force_nodes(sc, poses, 8)
+    r = plan_robot_contacts(sc, poses, motions, surface_discretization=8, margins=margins)
+    expected = _brute_force_nodes(sc, poses, 8, r.margins)
     assert set(r.graph.nodes) == expected
     assert r.counts.nodes == len(expected)
     # Symmetry and inference: fewer programs than candidate states.
@@ -379,16 +396,22 @@ def test_transit_edges_follow_the_paper_rule(tumble):
     )
 
 
-def test_transfer_edges_equal_brute_force(tumble):
-    """Each transfer edge exists iff a freshly built eq. (3) program is feasible."""
+@pytest.mark.parametrize("margins", MARGINS, ids=["none", "margins"])
+def test_transfer_edges_equal_brute_force(tumble, margins):
+    """Each transfer edge exists iff a freshly built eq. (3) program is feasible (with the
+    margins: narrowed sticking friction, lower force bound, larger k_min)."""
     poses, motions = tumble_path(tumble, 3)
     count = 8
-    r = plan_robot_contacts(tumble, poses, motions, surface_discretization=count)
+    r = plan_robot_contacts(
+        tumble, poses, motions, surface_discretization=count, margins=margins
+    )
+    assert r.margins == margins
     pts = robot_contact_points(tumble.object.polygon, count)
     G = r.graph
+    mg = tumble.object.mass * tumble.gravity
     for j, m in enumerate(motions):
         X = np.asarray(poses[j].pose)
-        env = environment_force_contacts(tumble, X, poses[j].state, m)
+        env = _narrowed(environment_force_contacts(tumble, X, poses[j].state, m), margins)
         want = set()
         for u in G:
             if u[0] != j or (j + 1, u[1]) not in G:
@@ -396,14 +419,16 @@ def test_transfer_edges_equal_brute_force(tumble):
             fingers = []
             for i in (x for x in u[1] if x is not None):
                 p_W, n_W, _ = _edge_geometry(tumble, X, pts[i].edge, pts[i].s)
-                fingers.append(finger_contact(f"f{i}", p_W, n_W, tumble.robot.friction))
+                mu_f = tumble.robot.friction * (1 - margins.friction)
+                fingers.append(finger_contact(f"f{i}", p_W, n_W, mu_f))
             h = build_motion_program(
                 env + fingers,
                 tumble.object.mass,
                 tumble.gravity,
                 X[:2],
-                tumble.robot.max_force,
+                tumble.robot.max_force * (1 - margins.force),
                 m.direction,
+                k_min=max(1e-3, margins.k) * mg,
             )
             if solve(h, diagnose=False).feasible:
                 want.add((u, (j + 1, u[1])))
@@ -702,26 +727,28 @@ def test_polar_directions_bound_the_environment():
 
 
 @pytest.mark.parametrize("which", ["tumble", "shelf"])
-def test_refuted_finger_sets_are_infeasible(which, request):
-    """Every set the bounds refute is infeasible for a freshly built program (soundness), and
-    the bounds do refute a good share of the infeasible pairs."""
+@pytest.mark.parametrize("margins", MARGINS, ids=["none", "margins"])
+def test_refuted_finger_sets_are_infeasible(which, margins, request):
+    """Every set the bounds refute is infeasible for a freshly built program (soundness, also
+    with the margins' narrowed data), and the bounds do refute a good share of the infeasible
+    pairs."""
     sc = request.getfixturevalue(which)
     poses, _ = tumble_path(sc, 4) if which == "tumble" else shelf_path(sc)
     pts = robot_contact_points(sc.object.polygon, 12)
     refuted = infeasible = 0
-    ctx = Context(sc, pts, FINGER_RADIUS, None, Budget(None))
+    ctx = Context(sc, pts, FINGER_RADIUS, None, Budget(None), margins)
+    mu_f = sc.robot.friction * (1 - margins.friction)
     for pn in poses:
         X = np.asarray(pn.pose)
-        env = environment_force_contacts(sc, X, pn.state)
+        env = _narrowed(environment_force_contacts(sc, X, pn.state), margins)
         pd = ctx.pose_data(0, X, pn.state)
         for fs in itertools.combinations(range(12), 2):
             fingers = []
             for i in fs:
                 p_W, n_W, _ = _edge_geometry(sc, X, pts[i].edge, pts[i].s)
-                fingers.append(finger_contact(f"f{i}", p_W, n_W, sc.robot.friction))
-            h = build_stabilization_program(
-                env + fingers, sc.object.mass, sc.gravity, X[:2], sc.robot.max_force
-            )
+                fingers.append(finger_contact(f"f{i}", p_W, n_W, mu_f))
+            fmax = sc.robot.max_force * (1 - margins.force)
+            h = build_stabilization_program(env + fingers, sc.object.mass, sc.gravity, X[:2], fmax)
             feasible = solve(h, diagnose=False).feasible
             infeasible += not feasible
             if pd.bound.refutes(fs):

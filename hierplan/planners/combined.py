@@ -179,7 +179,7 @@ def build_combined_graph(
     opg_path: list[Any] = []
     if not timed_out and start is not None and goal is not None:
         none = (None,) * n
-        cost = rcm.step_cost(ctx, pds, transfers)
+        cost = None if ctx.margins.is_none else rcm.step_cost(ctx, pds, transfers)
         found = rcm.fewest_steps_path(G, (start, none), (goal, none), rcm.finger_count, cost)
         if found is not None:
             path = found

@@ -249,7 +249,8 @@ def _plan_at(
                 f"fingers in contact state {state_to_str(pd.state)}{why}",
                 [],
             )
-    path = fewest_steps_path(G, start, goal, finger_count, step_cost(ctx, pds, transfers))
+    cost = None if margins.is_none else step_cost(ctx, pds, transfers)  # none: the paper's
+    path = fewest_steps_path(G, start, goal, finger_count, cost)
     if path is None:
         return finish(
             RobotContactStatus.NO_PATH, _no_path_reason(G, start, transfers, pds, ctx.max_force), []

@@ -189,7 +189,8 @@ def margins_line(rc: object) -> str:
         for kind, v in (st.margins or {}).items():
             if v is not None and (kind not in low or v < low[kind][0]):
                 low[kind] = (v, i)
-    parts = [f"{k} {low[k][0]:.3f} (step {low[k][1]})" for k in ("friction", "force", "k") if k in low]
+    kinds = [k for k in ("friction", "force", "k") if k in low]
+    parts = [f"{k} {low[k][0]:.3f} (step {low[k][1]})" for k in kinds]
     return f"margins: {held}" + ("; smallest: " + ", ".join(parts) if parts else "")
 
 

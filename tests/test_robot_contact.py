@@ -333,9 +333,7 @@ def _narrowed(env: list, m: Margins) -> list:
     ]
 
 
-def _brute_force_nodes(
-    sc: Scenario, poses: list[PN], count: int, m: Margins = Margins.none()
-) -> set:
+def _brute_force_nodes(sc: Scenario, poses: list[PN], count: int, m: Margins = MARGINS[0]) -> set:
     """Every accessible, stabilisable ordered finger tuple, each solved with a fresh program
     (with margins ``m``: narrowed sticking friction, lower force bound)."""
     pts = robot_contact_points(sc.object.polygon, count)
@@ -402,9 +400,7 @@ def test_transfer_edges_equal_brute_force(tumble, margins):
     margins: narrowed sticking friction, lower force bound, larger k_min)."""
     poses, motions = tumble_path(tumble, 3)
     count = 8
-    r = plan_robot_contacts(
-        tumble, poses, motions, surface_discretization=count, margins=margins
-    )
+    r = plan_robot_contacts(tumble, poses, motions, surface_discretization=count, margins=margins)
     assert r.margins == margins
     pts = robot_contact_points(tumble.object.polygon, count)
     G = r.graph

@@ -373,7 +373,8 @@ def graspable(scenario: Scenario) -> Callable[[Any], bool] | None:
     The friction and the force bound are the nominal ones, without margins: the test keeps
     poses out of the object-pose stage, and a grasp that holds only without margins must stay
     possible (the robot-contact stage falls back to it). Force closure does not depend on the
-    pose: the closing sets are found once. ``None`` (no test) when the sets to enumerate exceed :data:`GRASP_SET_LIMIT`.
+    pose: the closing sets are found once. ``None`` (no test) when the sets to enumerate exceed
+    :data:`GRASP_SET_LIMIT`.
     """
     import itertools
     import math

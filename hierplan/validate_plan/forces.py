@@ -319,7 +319,6 @@ class ForceChecks(ValidatorBase):
                     f"friction cone (mu = {mu:g})",
                 )
 
-
     def friction_margin(
         self, i: int, F: np.ndarray, normals: Sequence[np.ndarray], mu: float, where: str
     ) -> None:

@@ -191,9 +191,7 @@ class Context:
         idx = list(fs)
         p_W = transform_points(X, self._p_O[idx])
         n_W = -rotate_vectors(X[2], self._n_O[idx])
-        return [
-            finger_contact(f"c{i}", p_W[k], n_W[k], self.mu_finger) for k, i in enumerate(idx)
-        ]
+        return [finger_contact(f"c{i}", p_W[k], n_W[k], self.mu_finger) for k, i in enumerate(idx)]
 
     def environment(self, X: np.ndarray, state: ContactState, motion: Motion | None = None):
         """The narrowed environment contacts of ``state`` at ``X`` (modes of ``motion``)."""
@@ -276,9 +274,7 @@ class Context:
         return self._fc[fs]
 
 
-def solution_margins(
-    ctx: Context, sol: ForceSolution
-) -> tuple[float | None, float | None]:
+def solution_margins(ctx: Context, sol: ForceSolution) -> tuple[float | None, float | None]:
     """The friction and force margins a feasible solution keeps, against the nominal data.
 
     Friction: ``1 - max |f_t| / (mu f_n)`` over the sticking contacts that carry force (``mu``

@@ -67,7 +67,6 @@ if TYPE_CHECKING:
     from hierplan.scenario import Margins, Scenario
 
 
-
 class PoseNodeLike(Protocol):
     """One node of an object-pose path: a pose and its contact state."""
 
@@ -469,8 +468,8 @@ def _make_step(
     k = None if tr is None or tr.prehensile else sol.k
     mg = ctx.mass * ctx.gravity
     margins = {
-        "friction": fric,
-        "force": force,
+        "friction": None if fric is None else float(fric),
+        "force": None if force is None else float(force),
         "k": None if k is None or mg <= 0.0 else float(k) / mg,
     }
     return RobotContactStep(

@@ -101,7 +101,7 @@ __all__ = [
 
 if TYPE_CHECKING:
     from hierplan.api import check, simulate
-    from hierplan.execution.simulate import ExecutionResult
+    from hierplan.execution.outcome import ExecutionResult
     from hierplan.plan_file import Plan, PlanFileError, read_plan, write_plan
     from hierplan.planners.entry import plan
     from hierplan.planners.result import Backtracking, PlanResult, PlanStatus, ProgressEvent

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from hierplan.execution.simulate import ExecutionResult
+    from hierplan.execution.outcome import ExecutionResult
     from hierplan.plan_file import Plan
     from hierplan.planners.result import PlanResult
     from hierplan.scenario import Scenario

@@ -32,6 +32,7 @@ from hierplan.execution.handmade import (
     tumble90_scenario,
     with_change,
 )
+from hierplan.execution.outcome import follows_sequence
 from hierplan.execution.plan_reader import loads_plan, parse_plan
 from hierplan.execution.plant import (
     PlantParams,
@@ -40,7 +41,7 @@ from hierplan.execution.plant import (
     combined_friction_partner,
 )
 from hierplan.execution.routes import finger_route, inflate_convex, segment_enters
-from hierplan.execution.simulate import follows_sequence, simulate
+from hierplan.execution.simulate import simulate
 from hierplan.geometry import cross2, rotate_pose_about, rotate_vectors, transform_points
 from hierplan.motion import Motion
 from hierplan.plan_file import PlanFileError
@@ -107,7 +108,7 @@ def _run_plant(scenario, finger_targets, T, X0=None, P0=None, params=None):
     for (ix, iz), p in zip(h.finger_state_indices(), finger_targets, strict=True):
         xd[ix], xd[iz] = p
     src = b.AddSystem(ConstantVectorSource(xd))
-    b.Connect(src.get_output_port(), h.plant.get_desired_state_input_port(h.finger_instance))
+    b.Connect(src.get_output_port(), h.desired_state_input_port())
     log = b.AddSystem(VectorLogSink(2 * n, h.params.time_step))
     b.Connect(
         h.plant.get_generalized_contact_forces_output_port(h.finger_instance),

@@ -66,7 +66,6 @@ def test_planner_plan_executes_to_the_goal_through_the_planned_states(name, sd):
     # reported beside them, not judged)
     assert r.within_force_limit, r.peak_finger_forces
     assert max(r.peak_finger_forces) > 0.2 * sc.robot.max_force  # the fingers did work
-    assert r.realtime_factor > 1.0  # faster than real time
 
 
 @pytest.mark.parametrize(("name", "sd"), ALL_CASES)

@@ -13,9 +13,14 @@ polygon is a rectangle, else a ``Convex`` mesh); with point contact it also carr
 inscribed in its corners at both end faces so that a face resting on a face is held at several
 points (one box-box point pair alone lets the box tilt and sink). Obstacles are prisms
 ``obstacle_depth`` deep welded to the world. Each finger is a small sphere on a carriage:
-world -> prismatic ``x`` -> carriage -> prismatic ``z`` -> finger, each joint driven by a
-PD-controlled actuator whose effort limit is ``robot.max_force``; gravity is disabled on the
-fingers' model instance, so the PD loop holds them without sag. Fingers collide only with the
+world -> prismatic ``x`` -> carriage -> prismatic ``z`` -> finger, each joint with an actuator
+whose effort limit is ``robot.max_force``, PD-controlled by the plant. By default
+(``finger_drive="servo"``) :class:`~hierplan.execution.servo.FingerServo` reshapes the fingers'
+position targets so that each finger's PD force *vector* stays within ``robot.max_force`` (an
+honest finger: no more force along a diagonal than along an axis); ``finger_drive="pd"``
+passes the targets through, limited per joint only. Either way the fingers take a desired state
+``[q_d; v_d]`` (:meth:`PlanarPlant.desired_state_input_port`). Gravity is disabled on the
+fingers' model instance, so the position loop holds them without sag. Fingers collide only with the
 object (the planner's fingers are points with no other geometry).
 
 Friction: Drake combines two geometries' coefficients as ``2 mu_a mu_b / (mu_a + mu_b)``; the
@@ -60,8 +65,9 @@ from pydrake.multibody.tree import (
     RotationalInertia,
     SpatialInertia,
 )
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, InputPort
 
+from hierplan.execution.servo import FingerServo
 from hierplan.geometry import ConvexPolygon, cross2
 from hierplan.scenario import Scenario
 
@@ -92,6 +98,12 @@ class PlantParams:
         finger_mass: mass of a finger sphere and of its carriage (kg each).
         finger_kp: proportional gain of each finger joint (N/m).
         finger_kd: derivative gain of each finger joint (N s/m).
+        finger_drive: ``servo`` (each finger's PD force saturated as a vector, the default)
+            or ``pd`` (the plant's PD-controlled actuators with per-joint effort limits only).
+        drive_reserve: the servo saturates a finger's drive at ``(1 - drive_reserve)
+            max_force``: the finger's own inertia adds to its contact force a little beyond its
+            drive when the object pushes back (about 0.5 % of ``max_force`` measured on carries
+            at the limit), and the reserve keeps the contact force within ``max_force``.
     """
 
     time_step: float = 0.002
@@ -108,8 +120,14 @@ class PlantParams:
     finger_mass: float = 0.05
     finger_kp: float = 800.0
     finger_kd: float = 25.0
+    finger_drive: str = "servo"
+    drive_reserve: float = 0.02
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.drive_reserve < 1.0:
+            raise ValueError(f"drive_reserve must lie in [0, 1), got {self.drive_reserve!r}")
+        if self.finger_drive not in ("servo", "pd"):
+            raise ValueError(f"finger_drive must be servo or pd, got {self.finger_drive!r}")
         if self.discrete_contact_approximation not in ("sap", "lagged", "similar"):
             raise ValueError(
                 "discrete_contact_approximation must be sap, lagged or similar, got "
@@ -142,6 +160,8 @@ class PlanarPlant:
         obstacle_geometries: collision geometry ids by obstacle name.
         finger_geometries: collision geometry id per finger.
         params: the settings used.
+        object_friction: the friction coefficient given to the object's geometry.
+        servo: the fingers' servo (``finger_drive="servo"``), else ``None``.
     """
 
     diagram: Diagram | None
@@ -158,7 +178,15 @@ class PlanarPlant:
     finger_geometries: list[GeometryId]
     params: PlantParams
     object_friction: float = 1.0
+    servo: FingerServo | None = None
     extras: dict = field(default_factory=dict)
+
+    def desired_state_input_port(self) -> InputPort:
+        """The port that takes the fingers' desired state ``[q_d; v_d]`` in actuator order:
+        the servo's, or the plant's own desired-state port of the finger instance."""
+        if self.servo is not None:
+            return self.servo.GetInputPort("desired_state")
+        return self.plant.get_desired_state_input_port(self.finger_instance)
 
     @property
     def num_fingers(self) -> int:
@@ -480,6 +508,28 @@ def add_planar_system(
         .ExcludeBetween(GeometrySet(finger_geoms), GeometrySet(list(obs_geoms.values())))
     )
 
+    servo = None
+    if params.finger_drive == "servo":
+        acts = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices(fin_instance)]
+        k_of = {int(a.joint().index()): k for k, a in enumerate(acts)}
+        nq = plant.num_positions()
+        servo = builder.AddSystem(
+            FingerServo(
+                [a.joint().position_start() for a in acts],
+                [nq + a.joint().velocity_start() for a in acts],
+                [(k_of[int(jx.index())], k_of[int(jz.index())]) for jx, jz in finger_joints],
+                params.finger_kp,
+                params.finger_kd,
+                (1.0 - params.drive_reserve) * scenario.robot.max_force,
+                plant.num_multibody_states(),
+            )
+        )
+        servo.set_name("finger_servo")
+        builder.Connect(plant.get_state_output_port(), servo.GetInputPort("plant_state"))
+        builder.Connect(
+            servo.GetOutputPort("desired_state"), plant.get_desired_state_input_port(fin_instance)
+        )
+
     return PlanarPlant(
         diagram=None,
         plant=plant,
@@ -495,6 +545,7 @@ def add_planar_system(
         finger_geometries=finger_geoms,
         params=params,
         object_friction=mu_O,
+        servo=servo,
     )
 
 
@@ -509,8 +560,10 @@ def build_planar_plant(
 ) -> tuple[PlanarPlant, Context]:
     """Builds a diagram of just the plant and scene graph, with a default context.
 
-    The object starts at the scenario's start pose; finger desired-state ports are left for the
-    caller to fix (a disconnected desired-state port disarms the PD controllers).
+    The object starts at the scenario's start pose; the fingers' desired-state port
+    (:meth:`PlanarPlant.desired_state_input_port`) is left for the caller to fix (with
+    ``finger_drive="pd"`` a disconnected one disarms the PD controllers; the servo's must be
+    fixed before the plant is advanced).
 
     Returns:
         ``(handles, diagram_context)``; ``handles.diagram`` is set.

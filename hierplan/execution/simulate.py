@@ -7,9 +7,14 @@ short settling time has passed (or a time limit), and returns an :class:`Executi
 Success means the object ends within ``position_tolerance`` (default 1 cm) and
 ``angle_tolerance`` (default 5 degrees) of the goal. When the plant's discrete contact solver
 fails to converge the run stops there and is unsuccessful, with the solver's message as reason
-(an outcome, not an exception). The result also reports whether the object
-passed through the planned contact-state sequence: the states detected on the simulated poses
-(:func:`hierplan.contact_detection.detect_contact_state` with ``state_tolerance``, default
+(an outcome, not an exception). A run also ends early, unsuccessful, when the object is lost
+(:class:`~hierplan.execution.monitor.LostObjectWatch`: it left the scene's bounds, fell below
+every obstacle, or stayed off the plan for longer than ``lost_time``), with the reason in
+:attr:`ExecutionResult.lost`. The fingers' drive forces are logged; the result reports each
+finger's peak drive force and how long it was saturated at ``max_force``. The result also
+reports whether the object passed through the planned contact-state sequence: the states
+detected on the simulated poses (:func:`hierplan.contact_detection.detect_contact_state` with
+``state_tolerance``, default
 3 mm, larger than the planner's because simulated contacts are compliant and the object rocks
 slightly)
 merged into a sequence of distinct states, must contain the planned sequence in order (other
@@ -21,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -30,8 +35,9 @@ from pydrake.systems.primitives import VectorLogSink
 
 from hierplan.collision import CollisionWorld
 from hierplan.contact_detection import detect_contact_state
-from hierplan.contacts import ContactState, state_to_list, state_to_str
 from hierplan.execution.controller import ControllerParams, PlanController
+from hierplan.execution.monitor import LostObjectWatch
+from hierplan.execution.outcome import ExecutionResult, Trajectory, follows_sequence, merge_states
 from hierplan.execution.plan_reader import Plan
 from hierplan.execution.plant import PlanarPlant, PlantParams, add_planar_system
 from hierplan.geometry import inverse_transform_points, point_segment_distance, wrap_angle
@@ -58,6 +64,13 @@ class SimulationParams:
         time_limit: largest simulated time (s); ``None``: three times the controller's nominal
             schedule plus 10 s.
         realtime_rate: ``0`` runs as fast as possible; ``1`` paces to wall-clock (live viewing).
+        lost_distance: the object is off the plan when farther than this from the planned
+            motion of the step being executed (m) ...
+        lost_angle: ... or turned by more than this from it (rad);
+        lost_time: the run ends, lost, after this long off the plan (s); it also ends as soon
+            as the object leaves the scene's bounds or falls below every obstacle
+            (:class:`~hierplan.execution.monitor.LostObjectWatch`). ``None`` never ends a run
+            early.
     """
 
     position_tolerance: float = DEFAULT_POSITION_TOLERANCE
@@ -68,234 +81,9 @@ class SimulationParams:
     final_settle: float = 0.5
     time_limit: float | None = None
     realtime_rate: float = 0.0
-
-
-@dataclass
-class Trajectory:
-    """Sampled simulation signals.
-
-    Attributes:
-        t: ``(k,)`` sample times.
-        X_WO: ``(k, 3)`` object poses.
-        p_WF: ``(k, n, 2)`` finger centres.
-        step: ``(k,)`` index of the step being executed.
-        f_F: ``(m, n, 2)`` contact force of each finger on the object at every plant step.
-        t_force: ``(m,)`` times of ``f_F``.
-    """
-
-    t: np.ndarray
-    X_WO: np.ndarray
-    p_WF: np.ndarray
-    step: np.ndarray
-    f_F: np.ndarray
-    t_force: np.ndarray
-
-
-@dataclass
-class ExecutionResult:
-    """The outcome of simulating a plan; truthy when the object reached the goal.
-
-    Attributes:
-        scenario: scenario name.
-        success: final pose within tolerance of the goal.
-        reason: one line saying why it failed (empty on success).
-        X_final: final object pose.
-        X_goal: the goal pose.
-        position_error: ``|p_final - p_goal|`` (m).
-        angle_error: ``|wrap(theta_final - theta_goal)|`` (rad).
-        position_tolerance: success radius (m).
-        angle_tolerance: success angle (rad).
-        planned_states: planned contact-state sequence.
-        observed_states: ``(state, first time, last time)`` of the detected sequence.
-        states_followed: whether the planned sequence occurs, in order, in the detected one.
-        missing_state: the first planned state not found in order (``None`` when followed).
-        max_penetration: deepest object-obstacle penetration over the trajectory (m).
-        max_finger_penetration: deepest finger-object penetration (m).
-        peak_finger_forces: largest contact force magnitude of each finger, averaged over
-            ``force_window`` (N).
-        peak_impulsive_forces: largest raw contact force of each finger at one plant step (N).
-        max_force: the robot's force limit (N).
-        force_window: averaging window of ``peak_finger_forces`` (s).
-        steps_completed: steps the controller finished (of ``num_steps``).
-        num_steps: steps in the plan.
-        timeouts: indices of transfers that ended by timeout.
-        step_times: ``(step, start, end)`` times.
-        sim_time: simulated seconds.
-        wall_time: wall-clock seconds of the simulation loop.
-        trajectory: the sampled signals.
-    """
-
-    scenario: str
-    success: bool
-    reason: str
-    X_final: np.ndarray
-    X_goal: np.ndarray
-    position_error: float
-    angle_error: float
-    position_tolerance: float
-    angle_tolerance: float
-    planned_states: list[ContactState]
-    observed_states: list[tuple[ContactState, float, float]]
-    states_followed: bool
-    missing_state: ContactState | None
-    max_penetration: float
-    max_finger_penetration: float
-    peak_finger_forces: list[float]
-    peak_impulsive_forces: list[float]
-    max_force: float
-    force_window: float
-    steps_completed: int
-    num_steps: int
-    timeouts: list[int]
-    step_times: list[tuple[int, float, float]]
-    sim_time: float
-    wall_time: float
-    trajectory: Trajectory = field(repr=False)
-
-    def __bool__(self) -> bool:
-        return self.success
-
-    @property
-    def realtime_factor(self) -> float:
-        """Simulated seconds per wall-clock second."""
-        return self.sim_time / self.wall_time if self.wall_time > 0 else math.inf
-
-    @property
-    def within_force_limit(self) -> bool:
-        return all(f <= self.max_force * (1 + 1e-6) for f in self.peak_finger_forces)
-
-    def to_dict(self, trajectory_period: float = 0.05) -> dict:
-        """A JSON-ready summary (``execution.json``), with the trajectory resampled."""
-        tr = self.trajectory
-        keep = _resample_indices(tr.t, trajectory_period)
-        return {
-            "format": "hierplan.execution/1",
-            "scenario": self.scenario,
-            "success": self.success,
-            "reason": self.reason,
-            "final_pose": _floats(self.X_final),
-            "goal_pose": _floats(self.X_goal),
-            "position_error_m": self.position_error,
-            "angle_error_rad": self.angle_error,
-            "tolerance": {"position_m": self.position_tolerance, "angle_rad": self.angle_tolerance},
-            "contact_states": {
-                "followed": self.states_followed,
-                "planned": [state_to_list(s) for s in self.planned_states],
-                "observed": [
-                    {"state": state_to_list(s), "from_s": a, "to_s": b}
-                    for s, a, b in self.observed_states
-                ],
-                "missing": None
-                if self.missing_state is None
-                else state_to_list(self.missing_state),
-            },
-            "max_penetration_m": self.max_penetration,
-            "max_finger_penetration_m": self.max_finger_penetration,
-            "finger_forces": {
-                "peak_n": self.peak_finger_forces,
-                "peak_impulsive_n": self.peak_impulsive_forces,
-                "max_force_n": self.max_force,
-                "window_s": self.force_window,
-                "within_limit": self.within_force_limit,
-            },
-            "steps": {
-                "completed": self.steps_completed,
-                "total": self.num_steps,
-                "timeouts": self.timeouts,
-                "times": [{"step": i, "start_s": a, "end_s": b} for i, a, b in self.step_times],
-            },
-            "timing": {
-                "sim_time_s": self.sim_time,
-                "wall_time_s": self.wall_time,
-                "realtime_factor": self.realtime_factor,
-            },
-            "trajectory": {
-                "t": _floats(tr.t[keep]),
-                "pose": [_floats(x) for x in tr.X_WO[keep]],
-                "fingers": [[_floats(p) for p in ps] for ps in tr.p_WF[keep]],
-                "step": [int(s) for s in tr.step[keep]],
-            },
-        }
-
-    def summary(self) -> str:
-        """A few lines for the terminal."""
-        lines = [
-            f"{'SUCCESS' if self.success else 'FAILURE'}: {self.scenario}"
-            + ("" if self.success else f" ({self.reason})"),
-            f"  final pose error  {self.position_error * 1000:.1f} mm, "
-            f"{math.degrees(self.angle_error):.2f} deg (tolerance "
-            f"{self.position_tolerance * 1000:.0f} mm, "
-            f"{math.degrees(self.angle_tolerance):.0f} deg)",
-            f"  contact states    {'followed' if self.states_followed else 'NOT followed'} "
-            f"({len(self.planned_states)} planned, {len(self.observed_states)} observed)"
-            + (
-                ""
-                if self.missing_state is None
-                else f"; missing {state_to_str(self.missing_state)}"
-            ),
-            f"  steps             {self.steps_completed}/{self.num_steps}, "
-            f"{len(self.timeouts)} transfer timeout(s)",
-            f"  penetration       object {self.max_penetration * 1000:.2f} mm, "
-            f"fingers {self.max_finger_penetration * 1000:.2f} mm",
-            "  finger forces     peak "
-            + ", ".join(f"{f:.2f}" for f in self.peak_finger_forces)
-            + f" N over {1000 * self.force_window:.0f} ms, "
-            + ", ".join(f"{f:.2f}" for f in self.peak_impulsive_forces)
-            + f" N at one step (max_force {self.max_force:g} N)",
-            f"  time              {self.sim_time:.2f} s simulated in {self.wall_time:.2f} s "
-            f"({self.realtime_factor:.1f}x real time)",
-        ]
-        return "\n".join(lines)
-
-
-def _floats(a: np.ndarray) -> list[float]:
-    return [float(v) for v in np.asarray(a).ravel()]
-
-
-def _resample_indices(t: np.ndarray, period: float) -> np.ndarray:
-    if len(t) == 0:
-        return np.zeros(0, dtype=int)
-    keep = [0]
-    for k in range(1, len(t)):
-        if t[k] - t[keep[-1]] >= period - 1e-9:
-            keep.append(k)
-    if keep[-1] != len(t) - 1:
-        keep.append(len(t) - 1)
-    return np.array(keep, dtype=int)
-
-
-def follows_sequence(
-    planned: list[ContactState], observed: list[ContactState]
-) -> tuple[bool, ContactState | None]:
-    """Whether ``planned`` occurs in order (not necessarily contiguously) in ``observed``.
-
-    Returns:
-        ``(followed, first planned state not matched)``.
-
-    >>> a, b, c = frozenset({1}), frozenset({2}), frozenset()
-    >>> follows_sequence([a, b], [a, c, b])
-    (True, None)
-    >>> follows_sequence([a, b], [b, a])
-    (False, frozenset({2}))
-    """
-    k = 0
-    for s in observed:
-        if k < len(planned) and s == planned[k]:
-            k += 1
-    return (k == len(planned), None if k == len(planned) else planned[k])
-
-
-def merge_states(
-    t: np.ndarray, states: list[ContactState]
-) -> list[tuple[ContactState, float, float]]:
-    """Runs of equal consecutive states as ``(state, first time, last time)``."""
-    out: list[tuple[ContactState, float, float]] = []
-    for ti, s in zip(t, states, strict=True):
-        if out and out[-1][0] == s:
-            out[-1] = (s, out[-1][1], float(ti))
-        else:
-            out.append((s, float(ti), float(ti)))
-    return out
+    lost_distance: float = 0.05
+    lost_angle: float = math.radians(45.0)
+    lost_time: float | None = 1.0
 
 
 def finger_penetration(
@@ -332,6 +120,8 @@ class SimulationSetup:
         state_log: logger of the plant state.
         force_log: logger of the fingers' generalized contact forces.
         progress_log: logger of the controller's progress output.
+        drive_log: logger of the fingers' drive forces (the plant's net actuation of the
+            finger instance, PD forces included), at the plant's rate.
     """
 
     handles: PlanarPlant
@@ -340,6 +130,7 @@ class SimulationSetup:
     state_log: VectorLogSink
     force_log: VectorLogSink
     progress_log: VectorLogSink
+    drive_log: VectorLogSink
 
 
 def build_simulation(
@@ -379,7 +170,7 @@ def build_simulation(
     builder.Connect(h.plant.get_state_output_port(), ctrl.get_input_port(0))
     builder.Connect(
         ctrl.GetOutputPort("finger_desired_state"),
-        h.plant.get_desired_state_input_port(h.finger_instance),
+        h.desired_state_input_port(),
     )
     state_log = builder.AddSystem(VectorLogSink(h.plant.num_multibody_states(), log_period))
     builder.Connect(h.plant.get_state_output_port(), state_log.get_input_port())
@@ -391,6 +182,10 @@ def build_simulation(
     )
     progress_log = builder.AddSystem(VectorLogSink(5, log_period))
     builder.Connect(ctrl.GetOutputPort("progress"), progress_log.get_input_port())
+    drive_log = builder.AddSystem(VectorLogSink(nf, h.params.time_step))
+    builder.Connect(
+        h.plant.get_net_actuation_output_port(h.finger_instance), drive_log.get_input_port()
+    )
     if add_systems is not None:
         add_systems(builder, h, ctrl)
     h.diagram = builder.Build()
@@ -399,7 +194,7 @@ def build_simulation(
     pc = h.plant.GetMyMutableContextFromRoot(ctx)
     h.set_object_pose(pc, plan.steps[0].X_WO if X_WO_start is None else np.asarray(X_WO_start))
     h.set_finger_positions(pc, ctrl.initial_fingers)
-    return SimulationSetup(h, ctrl, sim, state_log, force_log, progress_log)
+    return SimulationSetup(h, ctrl, sim, state_log, force_log, progress_log, drive_log)
 
 
 def check_same_geometry(scenario: Scenario, world: Scenario) -> None:
@@ -468,10 +263,19 @@ def simulate(
         params.time_limit if params.time_limit is not None else 3.0 * nominal_duration(ctrl) + 10.0
     )
     chunk = 0.25
+    watch = (
+        None
+        if params.lost_time is None
+        else LostObjectWatch.for_scenario(
+            scenario, params.lost_distance, params.lost_angle, params.lost_time
+        )
+    )
+    h = setup.handles
+    pctx = h.plant.GetMyContextFromRoot(ctx)
     wall0 = time.perf_counter()
     sim.Initialize()
     t_done = None
-    failure = ""
+    failure = lost = ""
     while ctx.get_time() < limit - 1e-9:
         try:
             sim.AdvanceTo(min(limit, ctx.get_time() + chunk))
@@ -479,16 +283,35 @@ def simulate(
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             failure = f"the simulation stopped at t = {ctx.get_time():.2f} s: {first}"
             break
-        if t_done is None and ctrl.executor_state(cctx).done:
+        ex = ctrl.executor_state(cctx)
+        if watch is not None:
+            k = min(ex.step, len(plan.steps) - 1)
+            lost = watch.lost(ctx.get_time(), h.object_pose(pctx), plan, k)
+            if lost:
+                failure = f"the run was stopped: {lost}"
+                break
+        if t_done is None and ex.done:
             t_done = ctx.get_time()
         if t_done is not None and ctx.get_time() >= t_done + params.final_settle - 1e-9:
             break
     wall = time.perf_counter() - wall0
     ex = ctrl.executor_state(cctx)
-    return _judge(scenario, plan, setup, params, ctx.get_time(), wall, ex, failure)
+    return _judge(scenario, plan, setup, params, ctx.get_time(), wall, ex, failure, lost)
 
 
-def _judge(scenario, plan, setup, params, t_end, wall, ex, failure="") -> ExecutionResult:  # noqa: ANN001
+def _drive_forces(setup: SimulationSetup, max_force: float) -> tuple[list[float], list[float]]:
+    """Peak drive force magnitude and time at the limit of each finger."""
+    h = setup.handles
+    data = setup.drive_log.FindLog(setup.simulator.get_context()).data().T
+    out_peak, out_time = [], []
+    for ix, iz in h.finger_state_indices():
+        mag = np.hypot(data[:, ix], data[:, iz]) if len(data) else np.zeros(1)
+        out_peak.append(float(np.max(mag)))
+        out_time.append(float(np.count_nonzero(mag >= max_force * (1 - 1e-6)) * h.params.time_step))
+    return out_peak, out_time
+
+
+def _judge(scenario, plan, setup, params, t_end, wall, ex, failure="", lost="") -> ExecutionResult:  # noqa: ANN001
     h, ctrl = setup.handles, setup.controller
     ctx = setup.simulator.get_context()
     slog = setup.state_log.FindLog(ctx)
@@ -550,6 +373,7 @@ def _judge(scenario, plan, setup, params, t_end, wall, ex, failure="") -> Execut
             f"the controller finished {len(ex.step_times)} of {len(ctrl.steps) - 1} steps "
             f"by t = {t_end:.2f} s"
         )
+    drive_peaks, at_limit = _drive_forces(setup, scenario.robot.max_force)
     return ExecutionResult(
         scenario=scenario.name,
         success=success,
@@ -570,6 +394,9 @@ def _judge(scenario, plan, setup, params, t_end, wall, ex, failure="") -> Execut
         peak_impulsive_forces=impulsive,
         max_force=scenario.robot.max_force,
         force_window=params.force_window,
+        peak_drive_forces=drive_peaks,
+        time_at_limit=at_limit,
+        lost=lost,
         steps_completed=len(ex.step_times),
         num_steps=len(ctrl.steps) - 1,
         timeouts=list(ex.timeouts),

@@ -36,8 +36,8 @@ from hierplan.viz.keyframes import (
 
 if TYPE_CHECKING:
     from hierplan.execution.controller import ControllerParams, ResolvedStep
+    from hierplan.execution.outcome import ExecutionResult
     from hierplan.execution.plan_reader import Plan
-    from hierplan.execution.simulate import ExecutionResult
     from hierplan.scenario import Scenario
 
 

@@ -454,6 +454,7 @@ def test_answers_shared_by_translated_poses_change_nothing(which, request, monke
     monkeypatch.setattr(
         Context, "transfer_memo", lambda self, tr, pd: None if tr.env is None else {}
     )
+    monkeypatch.setattr(Context, "sample_memo", lambda self, tr: {})
     alone = plan_robot_contacts(sc, poses, motions, surface_discretization=20)
     assert shared and alone
     assert alone.counts.reused == 0

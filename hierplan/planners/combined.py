@@ -179,8 +179,10 @@ def build_combined_graph(
     opg_path: list[Any] = []
     if not timed_out and start is not None and goal is not None:
         none = (None,) * n
-        cost = None if ctx.margins.is_none else rcm.step_cost(ctx, pds, transfers)
-        found = rcm.fewest_steps_path(G, (start, none), (goal, none), rcm.finger_count, cost)
+        try:
+            found = rcm.verified_path(ctx, G, (start, none), (goal, none), pds, transfers)
+        except rcm.BudgetExpiredError:
+            found, timed_out = None, True
         if found is not None:
             path = found
             for j, _ in found:

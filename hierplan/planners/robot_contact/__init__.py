@@ -52,6 +52,7 @@ from hierplan.planners.robot_contact.search import (
     finger_count,
     plan_robot_contacts,
     step_cost,
+    verified_path,
 )
 from hierplan.planners.robot_contact.space import RobotContactSpace, robot_contact_space
 
@@ -83,4 +84,5 @@ __all__ = [
     "robot_contact_space",
     "step_cost",
     "transfer_setup",
+    "verified_path",
 ]

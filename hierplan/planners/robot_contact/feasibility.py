@@ -41,8 +41,10 @@ Margins
     ``1e-3 m g``). A transfer with ``transfer_poses > 1`` is tested at its start and at that many
     evenly spaced poses up to its end: the same finger points on the object, the environment
     contacts of the start state recomputed at each pose with the motion's modes; every pose
-    must pass. The bounds, the monotone inference and the shared answers hold unchanged (the
-    memo keys carry the narrowed coefficients and the sampled poses).
+    must pass. The sampled poses are tested lazily, only for the transfers of a path the search
+    finds (:func:`samples_feasible`; a failing edge is removed and the search runs again). The
+    bounds, the monotone inference and the shared answers hold unchanged (the memo keys carry
+    the narrowed coefficients; the sampled poses' answers have keys of their own).
     :func:`solution_margins` measures the margins a solution keeps, against the nominal data.
 """
 
@@ -155,6 +157,7 @@ class Context:
         self._fc: dict[FingerSet, bool] = {}
         self._stable_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self._transfer_memo: dict[tuple, dict[FingerSet, bool]] = {}
+        self._sample_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self.reused = 0
 
     def stable_memo(self, pd: PoseData) -> dict[FingerSet, bool]:
@@ -169,10 +172,14 @@ class Context:
             return None
         extra = ("grasp",) if tr.prehensile else tuple(_round(tr.motion.direction))
         contacts = [] if tr.prehensile else tr.env
-        key = force_key(pd.X, contacts, extra)
-        if tr.samples:
-            key = (key, tuple(force_key(X, env, extra) for X, env in tr.samples))
-        return self._transfer_memo.setdefault(key, {})
+        return self._transfer_memo.setdefault(force_key(pd.X, contacts, extra), {})
+
+    def sample_memo(self, tr: Transfer) -> dict[FingerSet, bool]:
+        """The answers of :func:`samples_feasible` shared by every motion with the same
+        sampled poses (their :func:`force_key`)."""
+        extra = ("grasp",) if tr.prehensile else tuple(_round(tr.motion.direction))
+        key = tuple(force_key(X, env, extra) for X, env in tr.samples)
+        return self._sample_memo.setdefault(key, {})
 
     def narrowed(self, contacts: Iterable[ForceContact]) -> list[ForceContact]:
         """``contacts`` with the friction margin: sticking ones get ``(1 - friction) mu``."""
@@ -512,10 +519,27 @@ def transfer_feasible(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -
         return False
     sol = transfer_solve(ctx, tr, pd, fs)
     tr.solutions[fs] = tr.memo[("sol", fs)] = sol  # type: ignore[index]
-    ok = ctx.count(sol)
-    for X, env in tr.samples if ok else ():
-        if not ctx.count(_solve_at(ctx, tr, X, env, ctx.fingers_at(X, fs))):
-            ok = False
-            break
-    tr.feasible[fs] = tr.memo[fs] = ok
-    return ok
+    tr.feasible[fs] = tr.memo[fs] = ctx.count(sol)
+    return tr.feasible[fs]
+
+
+def samples_feasible(ctx: Context, tr: Transfer, fs: FingerSet) -> bool:
+    """Whether the fingers ``fs`` also realise transfer ``tr`` at its sampled poses after the
+    start (``transfer_poses > 1``; the start is :func:`transfer_feasible`'s). The search asks
+    it only of the transfers on a path it found (lazily: an edge that fails is removed and
+    the search runs again), so the poses between are solved for few finger sets. Memoised
+    (:meth:`Context.sample_memo`)."""
+    if not tr.samples:
+        return True
+    memo = ctx.sample_memo(tr)
+    known = memo.get(fs)
+    if known is None:
+        known = True
+        for X, env in tr.samples:
+            if not ctx.count(_solve_at(ctx, tr, X, env, ctx.fingers_at(X, fs))):
+                known = False
+                break
+        memo[fs] = known
+    else:
+        ctx.reused += 1
+    return known

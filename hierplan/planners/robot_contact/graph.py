@@ -29,7 +29,7 @@ from hierplan.planners.robot_contact.feasibility import (
 )
 
 
-def _arrangements(fs: FingerSet, n: int) -> Iterable[Fingers]:
+def arrangements(fs: FingerSet, n: int) -> Iterable[Fingers]:
     """Every ordered finger tuple of length ``n`` whose contacts are exactly ``fs``."""
     for slots in itertools.permutations(range(n), len(fs)):
         c: list[int | None] = [None] * n
@@ -107,7 +107,7 @@ def add_pose_nodes(G: nx.DiGraph, pd: PoseData, n: int, counts: dict[str, int]) 
     nodes: list[Fingers] = []
     for fs, ok in pd.stable.items():
         if ok:
-            nodes.extend(_arrangements(fs, n))
+            nodes.extend(arrangements(fs, n))
     j = pd.index
     G.add_nodes_from(((j, c) for c in nodes), pose_index=j)
     pairs = _transit_pairs(nodes, set(nodes))
@@ -131,6 +131,6 @@ def add_transfer_edges(
     edges = []
     for fs in common:
         if transfer_feasible(ctx, tr, a, fs):
-            edges.extend(((a.index, c), (b.index, c)) for c in _arrangements(fs, n))
+            edges.extend(((a.index, c), (b.index, c)) for c in arrangements(fs, n))
     counts["transfer"] += len(edges)
     G.add_edges_from(edges, kind="transfer", motion=tr.index)

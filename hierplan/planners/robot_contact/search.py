@@ -23,6 +23,7 @@ Margins
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import time
 from collections.abc import Callable, Hashable, Sequence
 from typing import TYPE_CHECKING, Any, Protocol
@@ -47,11 +48,16 @@ from hierplan.planners.robot_contact.feasibility import (
     PoseData,
     Transfer,
     margin_shortfall,
+    samples_feasible,
     solution_margins,
     transfer_setup,
     transfer_solve,
 )
-from hierplan.planners.robot_contact.graph import add_pose_nodes, add_transfer_edges
+from hierplan.planners.robot_contact.graph import (
+    add_pose_nodes,
+    add_transfer_edges,
+    arrangements,
+)
 from hierplan.planners.robot_contact.result import (
     EnvironmentStep,
     FingerStep,
@@ -248,8 +254,14 @@ def _plan_at(
                 f"fingers in contact state {state_to_str(pd.state)}{why}",
                 [],
             )
-    cost = None if margins.is_none else step_cost(ctx, pds, transfers)  # none: the paper's
-    path = fewest_steps_path(G, start, goal, finger_count, cost)
+    try:
+        path = verified_path(ctx, G, start, goal, pds, transfers)
+    except BudgetExpiredError:
+        return finish(
+            RobotContactStatus.TIMEOUT,
+            f"time limit of {time_limit_s:g} s reached while searching the robot contact graph",
+            [],
+        )
     if path is None:
         return finish(
             RobotContactStatus.NO_PATH, _no_path_reason(G, start, transfers, pds, ctx.max_force), []
@@ -318,6 +330,42 @@ def fewest_steps_path(
         return nx.dijkstra_path(G, source, target, weight=weight)
     except nx.NetworkXNoPath:
         return None
+
+
+def verified_path(
+    ctx: Context,
+    G: nx.DiGraph,
+    start: Node,
+    goal: Node,
+    pds: Sequence[PoseData],
+    transfers: Sequence[Transfer],
+) -> list[Node] | None:
+    """:func:`fewest_steps_path` (ranked with :func:`step_cost` unless the context has no
+    margins: the paper's ranking) whose transfers also pass at their sampled poses
+    (:func:`~hierplan.planners.robot_contact.feasibility.samples_feasible`): a transfer of the
+    path that fails has its edges (every arrangement of its finger set along that motion)
+    removed from ``G`` and the search runs again. ``None`` when no path is left."""
+    cost = None if ctx.margins.is_none else step_cost(ctx, pds, transfers)
+    while True:
+        path = fewest_steps_path(G, start, goal, finger_count, cost)
+        if path is None or ctx.margins.transfer_poses <= 1:
+            return path
+        bad = None
+        for u, v in itertools.pairwise(path):
+            d = G.edges[u, v]
+            if d.get("kind") == "transfer" and not samples_feasible(
+                ctx, transfers[d["motion"]], _key(v[1])
+            ):
+                bad = (u[0], v[0], d["motion"], _key(v[1]))
+                break
+        if bad is None:
+            return path
+        j, k, motion, fs = bad
+        transfers[motion].feasible[fs] = False
+        n = len(start[1])
+        G.remove_edges_from(
+            [((j, c), (k, c)) for c in arrangements(fs, n) if G.has_edge((j, c), (k, c))]
+        )
 
 
 def step_cost(

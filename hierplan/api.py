@@ -77,7 +77,9 @@ def simulate(
         **options: ``plant_params``, ``controller_params``, ``params`` (simulation parameters),
             ``add_systems``, ``world`` (the plant's scenario when the real world differs from
             the model: perturbed frictions or mass) and ``X_WO_start`` (the object's real start
-            pose), as :func:`hierplan.execution.simulate.simulate` takes them.
+            pose), as :func:`hierplan.execution.simulate.simulate` takes them, and
+            ``replan``: replan up to this many times when the run departs from the plan
+            (default 0; :mod:`hierplan.execution.replanning`).
 
     Returns:
         An :class:`~hierplan.execution.simulate.ExecutionResult`, truthy when the object ended
@@ -91,4 +93,16 @@ def simulate(
 
     pf = as_plan_file(plan)
     source = str(plan) if isinstance(plan, str | Path) else "<plan>"
-    return run(scenario, plan_from_file(pf, source), **options)
+    parsed = plan_from_file(pf, source)
+    replan = int(options.pop("replan", 0) or 0)
+    if replan > 0:
+        from hierplan.execution.replanning import PlanAgain
+
+        options["replanner"] = PlanAgain.for_plan(
+            scenario,
+            parsed,
+            replan,
+            world=options.get("world"),
+            plant_params=options.get("plant_params"),
+        )
+    return run(scenario, parsed, **options)

@@ -123,6 +123,9 @@ def add_plan_arguments(p: argparse.ArgumentParser) -> None:
         "(DIR/execution.json, execution.html, plan.html, keyframes.png, trajectory.png); "
         "exit 0 only if a plan is found and its execution ends within tolerance of the goal",
     )
+    from hierplan.execution.run import add_replan_argument
+
+    add_replan_argument(p)
 
 
 def run_plan(args: argparse.Namespace) -> int:
@@ -164,16 +167,16 @@ def run_plan(args: argparse.Namespace) -> int:
     if not result:
         return EXIT_FAILURE
     if getattr(args, "simulate", False):
-        return _simulate_plan(scenario, plan_file, args.out, str(path))
+        return _simulate_plan(scenario, plan_file, args.out, str(path), args.replan)
     return EXIT_OK
 
 
-def _simulate_plan(scenario, plan_file, out, source: str) -> int:  # noqa: ANN001
+def _simulate_plan(scenario, plan_file, out, source: str, replan: int = 0) -> int:  # noqa: ANN001
     """Executes a freshly planned plan (``plan --simulate``); 0 within tolerance, else 1."""
     from hierplan.execution.plan_reader import plan_from_file
     from hierplan.execution.run import simulate_to_dir
 
-    outputs = simulate_to_dir(scenario, plan_from_file(plan_file, source), out)
+    outputs = simulate_to_dir(scenario, plan_from_file(plan_file, source), out, replan=replan)
     print(outputs.result.summary())
     for p in outputs.files.values():
         print(f"wrote {p}")

@@ -18,6 +18,41 @@ import numpy as np
 from hierplan.contacts import ContactState, state_to_list, state_to_str
 
 
+@dataclass(frozen=True)
+class ReplanRecord:
+    """One replanning during an execution.
+
+    Attributes:
+        cause: what departed from the plan (a missed contact, a pose off the plan, the goal
+            not reached when the plan ended, the object off the plan for too long).
+        time: simulated time at which the departure was seen (s).
+        observed_pose: the object's pose, at rest after the fingers let go, planned from.
+        planning_time: wall-clock seconds of the new planning run.
+        ok: whether a new plan was found.
+        reason: why not (stage and reason), empty when ``ok``.
+        steps: steps of the new plan (0 when none).
+    """
+
+    cause: str
+    time: float
+    observed_pose: tuple[float, float, float]
+    planning_time: float
+    ok: bool
+    reason: str
+    steps: int
+
+    def to_dict(self) -> dict:
+        return {
+            "cause": self.cause,
+            "time_s": self.time,
+            "observed_pose": list(self.observed_pose),
+            "planning_time_s": self.planning_time,
+            "ok": self.ok,
+            "reason": self.reason,
+            "steps": self.steps,
+        }
+
+
 @dataclass
 class Trajectory:
     """Sampled simulation signals.
@@ -68,6 +103,8 @@ class ExecutionResult:
             actuation of its two joints) (N).
         time_at_limit: how long each finger's drive was saturated at ``max_force`` (s).
         lost: why the run ended early with the object lost (empty otherwise).
+        replans: the replannings, in order (empty without replanning); the contact states,
+            steps and timeouts above are those of the last plan executed.
         steps_completed: steps the controller finished (of ``num_steps``).
         num_steps: steps in the plan.
         timeouts: indices of transfers that ended by timeout.
@@ -99,6 +136,7 @@ class ExecutionResult:
     peak_drive_forces: list[float]
     time_at_limit: list[float]
     lost: str
+    replans: list[ReplanRecord]
     steps_completed: int
     num_steps: int
     timeouts: list[int]
@@ -156,6 +194,7 @@ class ExecutionResult:
                 "time_at_limit_s": self.time_at_limit,
             },
             "lost": self.lost,
+            "replans": [r.to_dict() for r in self.replans],
             "steps": {
                 "completed": self.steps_completed,
                 "total": self.num_steps,
@@ -205,6 +244,15 @@ class ExecutionResult:
             + " N, at the limit "
             + ", ".join(f"{t:.2f}" for t in self.time_at_limit)
             + " s",
+            *(
+                f"  replan {i + 1}          t = {r.time:.2f} s: {r.cause}; "
+                + (
+                    f"new plan of {r.steps} steps in {r.planning_time:.2f} s"
+                    if r.ok
+                    else f"no plan ({r.reason})"
+                )
+                for i, r in enumerate(self.replans)
+            ),
             f"  time              {self.sim_time:.2f} s simulated in {self.wall_time:.2f} s "
             f"({self.realtime_factor:.1f}x real time)",
         ]

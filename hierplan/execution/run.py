@@ -30,6 +30,32 @@ def _time_step(text: str) -> float:
     return value
 
 
+def _replans(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}")
+    return value
+
+
+def add_replan_argument(p: argparse.ArgumentParser) -> None:
+    """``--replan [N]``: replan up to N times (3 when N is left out) when the run departs
+    from the plan."""
+    p.add_argument(
+        "--replan",
+        type=_replans,
+        nargs="?",
+        const=3,
+        default=0,
+        metavar="N",
+        help="when the object departs from the plan (a contact missed, a pose off the plan, "
+        "the goal not reached), let go, plan again from where it comes to rest and go on, up "
+        "to N times (default without N: 3)",
+    )
+
+
 def add_simulate_arguments(p: argparse.ArgumentParser) -> None:
     """The arguments of ``hierplan simulate``."""
     p.add_argument("scenario", type=Path, metavar="SCENARIO", help="scenario YAML file")
@@ -67,6 +93,7 @@ def add_simulate_arguments(p: argparse.ArgumentParser) -> None:
         metavar="DEG",
         help="success band around the goal angle (default: 5 degrees)",
     )
+    add_replan_argument(p)
 
 
 @dataclass
@@ -94,11 +121,14 @@ def simulate_to_dir(
     params=None,  # noqa: ANN001 - hierplan.execution.simulate.SimulationParams
     plant_params=None,  # noqa: ANN001 - hierplan.execution.plant.PlantParams
     controller_params=None,  # noqa: ANN001 - hierplan.execution.controller.ControllerParams
+    replan: int = 0,
 ) -> SimulationOutputs:
     """Simulates ``plan`` and writes ``execution.json``, (``html``) the two recordings and
     (``figures``) ``keyframes.png`` and ``trajectory.png``.
 
-    With ``meshcat`` the simulation is shown live, paced to real time.
+    With ``meshcat`` the simulation is shown live, paced to real time. With ``replan > 0`` a
+    departure from the plan is met by planning again, up to ``replan`` times
+    (:mod:`hierplan.execution.replanning`).
 
     Raises:
         PlanFileError: when the plan does not fit the scenario.
@@ -115,6 +145,11 @@ def simulate_to_dir(
 
         hook = add_live_view(meshcat, scenario)
         params = replace(params, realtime_rate=1.0)
+    replanner = None
+    if replan > 0:
+        from hierplan.execution.replanning import PlanAgain
+
+        replanner = PlanAgain.for_plan(scenario, plan, replan, plant_params=plant_params)
     result = simulate(
         scenario,
         plan,
@@ -122,6 +157,7 @@ def simulate_to_dir(
         controller_params=controller_params,
         params=params,
         add_systems=hook,
+        replanner=replanner,
     )
     files = {"execution.json": write_json_atomic(Path(out) / "execution.json", result.to_dict())}
     if html:
@@ -184,6 +220,7 @@ def run_simulate(args: argparse.Namespace) -> int:
             meshcat=meshcat,
             params=params,
             plant_params=plant_params_from(args),
+            replan=args.replan,
         )
     except PlanFileError as exc:
         for f, m in exc.problems:

@@ -27,6 +27,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -36,8 +37,15 @@ from pydrake.systems.primitives import VectorLogSink
 from hierplan.collision import CollisionWorld
 from hierplan.contact_detection import detect_contact_state
 from hierplan.execution.controller import ControllerParams, PlanController
+from hierplan.execution.logs import SegmentLog, add_loggers
 from hierplan.execution.monitor import LostObjectWatch
-from hierplan.execution.outcome import ExecutionResult, Trajectory, follows_sequence, merge_states
+from hierplan.execution.outcome import (
+    ExecutionResult,
+    ReplanRecord,
+    Trajectory,
+    follows_sequence,
+    merge_states,
+)
 from hierplan.execution.plan_reader import Plan
 from hierplan.execution.plant import PlanarPlant, PlantParams, add_planar_system
 from hierplan.geometry import inverse_transform_points, point_segment_distance, wrap_angle
@@ -71,6 +79,12 @@ class SimulationParams:
             as the object leaves the scene's bounds or falls below every obstacle
             (:class:`~hierplan.execution.monitor.LostObjectWatch`). ``None`` never ends a run
             early.
+        replan_distance: with replanning, the object departs from the plan when a transfer
+            ends farther than this from its planned pose (m) ...
+        replan_angle: ... or turned by more than this from it (rad), or when a contact of the
+            step's planned state is missing (apart by more than ``state_tolerance``); being
+            off the plan for ``lost_time`` and ending the plan away from the goal are
+            departures too.
     """
 
     position_tolerance: float = DEFAULT_POSITION_TOLERANCE
@@ -84,6 +98,8 @@ class SimulationParams:
     lost_distance: float = 0.05
     lost_angle: float = math.radians(45.0)
     lost_time: float | None = 1.0
+    replan_distance: float = 0.02
+    replan_angle: float = math.radians(10.0)
 
 
 def finger_penetration(
@@ -107,6 +123,20 @@ def finger_penetration(
 def _outside_distance(q: np.ndarray, V: np.ndarray) -> float:
     W = np.roll(V, -1, axis=0)
     return min(point_segment_distance(q, a, b) for a, b in zip(V, W, strict=True))
+
+
+class Replanner(Protocol):
+    """What :func:`simulate` needs to replan (:mod:`hierplan.execution.replanning`)."""
+
+    max_replans: int
+
+    def replan(
+        self, plant_state: np.ndarray, t: float, cause: str
+    ) -> tuple[Plan | None, Scenario, ReplanRecord, SegmentLog, np.ndarray]:
+        """Lets the object come to rest from the plant's state ``[q; v]`` at time ``t`` and
+        plans from where it lies; returns the new plan (or ``None``), the scenario it was
+        planned in, the record, the log of the settling, and the plant state at its end."""
+        ...
 
 
 @dataclass
@@ -142,6 +172,9 @@ def build_simulation(
     add_systems: Callable[[DiagramBuilder, PlanarPlant, PlanController], None] | None = None,
     world: Scenario | None = None,
     X_WO_start: np.ndarray | None = None,
+    initial_fingers: np.ndarray | None = None,
+    t_start: float = 0.0,
+    plant_state: np.ndarray | None = None,
 ) -> SimulationSetup:
     """Builds plant, controller and loggers, and sets the start state.
 
@@ -156,6 +189,11 @@ def build_simulation(
             controller's model (perturbed frictions or mass; same geometry); default
             ``scenario``.
         X_WO_start: the object's pose at the start of the run; default the plan's first pose.
+        initial_fingers: ``(n, 2)`` finger positions at the start; default parked clear of the
+            object's first motion.
+        t_start: simulated time at the start (a run continued after replanning).
+        plant_state: the plant's whole state ``[q; v]`` at the start (a run continued);
+            overrides ``X_WO_start`` and ``initial_fingers``.
 
     Raises:
         PlanFileError: when the plan does not fit the scenario.
@@ -165,35 +203,36 @@ def build_simulation(
         check_same_geometry(scenario, world)
     builder = DiagramBuilder()
     h = add_planar_system(builder, world if world is not None else scenario, plant_params)
-    ctrl = builder.AddSystem(PlanController(scenario, plan, h, controller_params))
+    if plant_state is not None:
+        x = np.asarray(plant_state, dtype=float)
+        initial_fingers = np.array(
+            [[x[jx.position_start()], x[jz.position_start()]] for jx, jz in h.finger_joints]
+        )
+    ctrl = builder.AddSystem(
+        PlanController(scenario, plan, h, controller_params, initial_fingers=initial_fingers)
+    )
     ctrl.set_name("plan_controller")
     builder.Connect(h.plant.get_state_output_port(), ctrl.get_input_port(0))
     builder.Connect(
         ctrl.GetOutputPort("finger_desired_state"),
         h.desired_state_input_port(),
     )
-    state_log = builder.AddSystem(VectorLogSink(h.plant.num_multibody_states(), log_period))
-    builder.Connect(h.plant.get_state_output_port(), state_log.get_input_port())
-    nf = h.plant.num_velocities(h.finger_instance)
-    force_log = builder.AddSystem(VectorLogSink(nf, h.params.time_step))
-    builder.Connect(
-        h.plant.get_generalized_contact_forces_output_port(h.finger_instance),
-        force_log.get_input_port(),
-    )
+    state_log, force_log, drive_log = add_loggers(builder, h, log_period)
     progress_log = builder.AddSystem(VectorLogSink(5, log_period))
     builder.Connect(ctrl.GetOutputPort("progress"), progress_log.get_input_port())
-    drive_log = builder.AddSystem(VectorLogSink(nf, h.params.time_step))
-    builder.Connect(
-        h.plant.get_net_actuation_output_port(h.finger_instance), drive_log.get_input_port()
-    )
     if add_systems is not None:
         add_systems(builder, h, ctrl)
     h.diagram = builder.Build()
     sim = Simulator(h.diagram)
     ctx = sim.get_mutable_context()
+    ctx.SetTime(t_start)
     pc = h.plant.GetMyMutableContextFromRoot(ctx)
-    h.set_object_pose(pc, plan.steps[0].X_WO if X_WO_start is None else np.asarray(X_WO_start))
-    h.set_finger_positions(pc, ctrl.initial_fingers)
+    if plant_state is not None:
+        h.plant.SetPositionsAndVelocities(pc, np.asarray(plant_state, dtype=float))
+    else:
+        X0 = plan.steps[0].X_WO if X_WO_start is None else np.asarray(X_WO_start)
+        h.set_object_pose(pc, X0)
+        h.set_finger_positions(pc, ctrl.initial_fingers)
     return SimulationSetup(h, ctrl, sim, state_log, force_log, progress_log, drive_log)
 
 
@@ -235,34 +274,21 @@ def simulate(
     add_systems: Callable[[DiagramBuilder, PlanarPlant, PlanController], None] | None = None,
     world: Scenario | None = None,
     X_WO_start: np.ndarray | None = None,
+    replanner: Replanner | None = None,
 ) -> ExecutionResult:
     """Executes ``plan`` in the plant of ``scenario`` (see module doc for the criteria).
 
     ``world`` and ``X_WO_start`` run the plan in a world that differs from the controller's
-    model (see :func:`build_simulation`), as robustness studies do.
+    model (see :func:`build_simulation`), as robustness studies do. With a ``replanner``
+    (:class:`~hierplan.execution.replanning.PlanAgain`) a departure from the plan (see
+    :class:`SimulationParams`) makes the fingers let go, the object come to rest, and the
+    planner plan again from where it lies; the run goes on with the new plan, up to
+    ``replanner.max_replans`` times.
 
     Raises:
         PlanFileError: when the plan is unsuccessful or does not fit the scenario.
     """
     params = params or SimulationParams()
-    setup = build_simulation(
-        scenario,
-        plan,
-        plant_params,
-        controller_params,
-        params.log_period,
-        add_systems,
-        world=world,
-        X_WO_start=X_WO_start,
-    )
-    sim, ctrl = setup.simulator, setup.controller
-    sim.set_target_realtime_rate(params.realtime_rate)
-    ctx = sim.get_mutable_context()
-    cctx = ctrl.GetMyContextFromRoot(ctx)
-    limit = (
-        params.time_limit if params.time_limit is not None else 3.0 * nominal_duration(ctrl) + 10.0
-    )
-    chunk = 0.25
     watch = (
         None
         if params.lost_time is None
@@ -270,12 +296,89 @@ def simulate(
             scenario, params.lost_distance, params.lost_angle, params.lost_time
         )
     )
-    h = setup.handles
+    logs: list[SegmentLog] = []
+    replans: list[ReplanRecord] = []
+    model, x0, t0, wall = scenario, None, 0.0, 0.0
+    while True:
+        setup = build_simulation(
+            model,
+            plan,
+            plant_params,
+            controller_params,
+            params.log_period,
+            add_systems,
+            world=world,
+            X_WO_start=X_WO_start,
+            t_start=t0,
+            plant_state=x0,
+        )
+        can_replan = replanner is not None and len(replans) < replanner.max_replans
+        run = _run(setup, plan, model, params, watch, can_replan)
+        wall += run.wall
+        h = setup.handles
+        ctx = setup.simulator.get_context()
+        logs.append(
+            SegmentLog.read(
+                h, ctx, setup.state_log, setup.force_log, setup.drive_log, setup.progress_log
+            )
+        )
+        if not run.cause:
+            break
+        pc = h.plant.GetMyContextFromRoot(ctx)
+        w0 = time.perf_counter()
+        new_plan, new_model, record, settle_log, x0 = replanner.replan(
+            h.plant.GetPositionsAndVelocities(pc), ctx.get_time(), run.cause
+        )
+        wall += time.perf_counter() - w0 - record.planning_time
+        replans.append(record)
+        logs.append(settle_log)
+        t0 = float(settle_log.t[-1]) if len(settle_log.t) else ctx.get_time()
+        if new_plan is None:
+            run = _Run(run.ex, t0, 0.0, f"replanning failed: {record.reason}", run.lost, "")
+            break
+        if watch is not None:
+            watch = LostObjectWatch.for_scenario(
+                scenario, params.lost_distance, params.lost_angle, params.lost_time
+            )
+        plan, model = new_plan, new_model
+    return _judge(scenario, plan, setup, params, run, wall, SegmentLog.join(logs), replans)
+
+
+@dataclass
+class _Run:
+    ex: object  # ExecutorState
+    t_end: float
+    wall: float
+    failure: str
+    lost: str
+    cause: str  # a departure that calls for replanning
+
+
+def _run(
+    setup: SimulationSetup,
+    plan: Plan,
+    model: Scenario,
+    params: SimulationParams,
+    watch: LostObjectWatch | None,
+    can_replan: bool,
+) -> _Run:
+    """Advances one plan's simulation until it is done and settled, fails, is lost, or (with
+    ``can_replan``) departs from the plan."""
+    sim, ctrl, h = setup.simulator, setup.controller, setup.handles
+    sim.set_target_realtime_rate(params.realtime_rate)
+    ctx = sim.get_mutable_context()
+    cctx = ctrl.GetMyContextFromRoot(ctx)
     pctx = h.plant.GetMyContextFromRoot(ctx)
+    t_begin = ctx.get_time()
+    limit = t_begin + (
+        params.time_limit if params.time_limit is not None else 3.0 * nominal_duration(ctrl) + 10.0
+    )
+    chunk = 0.25
     wall0 = time.perf_counter()
     sim.Initialize()
     t_done = None
-    failure = lost = ""
+    failure = lost = cause = ""
+    checked = 0
     while ctx.get_time() < limit - 1e-9:
         try:
             sim.AdvanceTo(min(limit, ctx.get_time() + chunk))
@@ -284,61 +387,80 @@ def simulate(
             failure = f"the simulation stopped at t = {ctx.get_time():.2f} s: {first}"
             break
         ex = ctrl.executor_state(cctx)
+        X = h.object_pose(pctx)
         if watch is not None:
             k = min(ex.step, len(plan.steps) - 1)
-            lost = watch.lost(ctx.get_time(), h.object_pose(pctx), plan, k)
+            lost = watch.lost(ctx.get_time(), X, plan, k)
+            if lost and can_replan and "off the plan" in lost:
+                cause, lost = lost, ""
+                break
             if lost:
                 failure = f"the run was stopped: {lost}"
+                break
+        if can_replan:
+            cause = _departure(model, plan, params, ex.step_times[checked:], X)
+            checked = len(ex.step_times)
+            if cause:
                 break
         if t_done is None and ex.done:
             t_done = ctx.get_time()
         if t_done is not None and ctx.get_time() >= t_done + params.final_settle - 1e-9:
+            if can_replan:
+                cause = _goal_missed(model, params, X)
             break
-    wall = time.perf_counter() - wall0
-    ex = ctrl.executor_state(cctx)
-    return _judge(scenario, plan, setup, params, ctx.get_time(), wall, ex, failure, lost)
-
-
-def _drive_forces(setup: SimulationSetup, max_force: float) -> tuple[list[float], list[float]]:
-    """Peak drive force magnitude and time at the limit of each finger."""
-    h = setup.handles
-    data = setup.drive_log.FindLog(setup.simulator.get_context()).data().T
-    out_peak, out_time = [], []
-    for ix, iz in h.finger_state_indices():
-        mag = np.hypot(data[:, ix], data[:, iz]) if len(data) else np.zeros(1)
-        out_peak.append(float(np.max(mag)))
-        out_time.append(float(np.count_nonzero(mag >= max_force * (1 - 1e-6)) * h.params.time_step))
-    return out_peak, out_time
-
-
-def _judge(scenario, plan, setup, params, t_end, wall, ex, failure="", lost="") -> ExecutionResult:  # noqa: ANN001
-    h, ctrl = setup.handles, setup.controller
-    ctx = setup.simulator.get_context()
-    slog = setup.state_log.FindLog(ctx)
-    flog = setup.force_log.FindLog(ctx)
-    plog = setup.progress_log.FindLog(ctx)
-    t = slog.sample_times().copy()
-    x = slog.data().T
-    q0 = h.object_joint.position_start()
-    X = x[:, q0 : q0 + 3].copy()
-    P = np.stack(
-        [x[:, [jx.position_start(), jz.position_start()]] for jx, jz in h.finger_joints], axis=1
+    return _Run(
+        ctrl.executor_state(cctx), ctx.get_time(), time.perf_counter() - wall0, failure, lost, cause
     )
+
+
+def _departure(
+    model: Scenario,
+    plan: Plan,
+    params: SimulationParams,
+    finished: list[tuple[int, float, float]],
+    X: np.ndarray,
+) -> str:
+    """Why the object departed from the plan at the end of a transfer just finished: a pose
+    off the planned one, or a planned contact missing ("" if it did not)."""
+    for k, _, t_end in finished:
+        st = plan.steps[k]
+        if st.kind != "transfer":
+            continue
+        d, a = float(np.hypot(*(X[:2] - st.X_WO[:2]))), abs(float(wrap_angle(X[2] - st.X_WO[2])))
+        if d > params.replan_distance or a > params.replan_angle:
+            return (
+                f"after step {k} the object is {d * 1000:.0f} mm and {math.degrees(a):.0f} deg "
+                f"from its planned pose (t = {t_end:.2f} s)"
+            )
+        missing = plan.state_of(st) - detect_contact_state(model, X, params.state_tolerance)
+        if missing:
+            names = ", ".join(sorted(str(c) for c in missing))
+            return f"after step {k} the planned contact(s) {names} are missing (t = {t_end:.2f} s)"
+    return ""
+
+
+def _goal_missed(model: Scenario, params: SimulationParams, X: np.ndarray) -> str:
+    G = model.X_WO_goal
+    d, a = float(np.hypot(*(X[:2] - G[:2]))), abs(float(wrap_angle(X[2] - G[2])))
+    if d <= params.position_tolerance and a <= params.angle_tolerance:
+        return ""
+    return f"the plan ended {d * 1000:.0f} mm and {math.degrees(a):.1f} deg from the goal"
+
+
+def _judge(
+    scenario: Scenario,
+    plan: Plan,
+    setup: SimulationSetup,
+    params: SimulationParams,
+    run: _Run,
+    wall: float,
+    log: SegmentLog,
+    replans: list[ReplanRecord],
+) -> ExecutionResult:
+    h, ctrl, ex = setup.handles, setup.controller, run.ex
+    t, X, P, F = log.t, log.X_WO, log.p_WF, log.f_F
     n = len(h.finger_joints)
-    fdata = flog.data().T  # generalized contact forces on the finger joints
-    F = np.zeros((len(fdata), n, 2))
-    v_index = [(jx.velocity_start(), jz.velocity_start()) for jx, jz in h.finger_joints]
-    v_first = h.plant.num_velocities(h.object_instance)
-    for i, (a, b) in enumerate(v_index):
-        F[:, i, 0] = -fdata[:, a - v_first]
-        F[:, i, 1] = -fdata[:, b - v_first]
-    step = (
-        plog.data()[0].copy()
-        if plog.data().shape[1] == len(t)
-        else np.interp(t, plog.sample_times(), plog.data()[0])
-    )
-    traj = Trajectory(t, X, P, step, F, flog.sample_times().copy())
-
+    traj = Trajectory(t, X, P, log.step, F, log.t_force)
     X_final = X[-1] if len(X) else np.asarray(plan.steps[0].X_WO)
     X_goal_sc = scenario.X_WO_goal
     pos_err = float(np.hypot(*(X_final[:2] - X_goal_sc[:2])))
@@ -346,8 +468,10 @@ def _judge(scenario, plan, setup, params, t_end, wall, ex, failure="", lost="") 
     world = CollisionWorld.from_scenario(scenario)
     max_pen = max((world.penetration_depth(Xk) for Xk in X), default=0.0)
     finger_pen = finger_penetration(scenario, X, P, h.params.finger_radius)
-    states = [detect_contact_state(scenario, Xk, params.state_tolerance) for Xk in X]
-    observed = merge_states(t, states)
+    t_last = float(setup.state_log.FindLog(setup.simulator.get_context()).sample_times()[0])
+    last = t >= t_last - 1e-12  # the last plan's part of the run
+    states = [detect_contact_state(scenario, Xk, params.state_tolerance) for Xk in X[last]]
+    observed = merge_states(t[last], states)
     planned = plan.state_sequence()
     followed, missing = follows_sequence(planned, [s for s, _, _ in observed])
     raw = np.hypot(F[..., 0], F[..., 1]) if len(F) else np.zeros((1, n))
@@ -359,11 +483,17 @@ def _judge(scenario, plan, setup, params, t_end, wall, ex, failure="", lost="") 
     ]
     peaks = [float(np.max(v)) for v in smooth]
     impulsive = [float(np.max(raw[:, i])) for i in range(n)]
-    success = (
-        not failure and pos_err <= params.position_tolerance and ang_err <= params.angle_tolerance
-    )
-    reasons = [failure] if failure else []
-    if not (pos_err <= params.position_tolerance and ang_err <= params.angle_tolerance):
+    drive = log.drive if len(log.drive) else np.zeros((1, n))
+    u_max = h.servo.u_max if h.servo is not None else scenario.robot.max_force
+    drive_peaks = [float(np.max(drive[:, i])) for i in range(n)]
+    at_limit = [
+        float(np.count_nonzero(drive[:, i] >= u_max * (1 - 1e-6)) * h.params.time_step)
+        for i in range(n)
+    ]
+    reached = pos_err <= params.position_tolerance and ang_err <= params.angle_tolerance
+    success = not run.failure and reached
+    reasons = [run.failure] if run.failure else []
+    if not reached:
         reasons.append(
             f"final pose is {pos_err * 1000:.1f} mm and {math.degrees(ang_err):.2f} deg "
             "from the goal"
@@ -371,9 +501,8 @@ def _judge(scenario, plan, setup, params, t_end, wall, ex, failure="", lost="") 
     if not ex.done:
         reasons.append(
             f"the controller finished {len(ex.step_times)} of {len(ctrl.steps) - 1} steps "
-            f"by t = {t_end:.2f} s"
+            f"by t = {run.t_end:.2f} s"
         )
-    drive_peaks, at_limit = _drive_forces(setup, scenario.robot.max_force)
     return ExecutionResult(
         scenario=scenario.name,
         success=success,
@@ -396,12 +525,13 @@ def _judge(scenario, plan, setup, params, t_end, wall, ex, failure="", lost="") 
         force_window=params.force_window,
         peak_drive_forces=drive_peaks,
         time_at_limit=at_limit,
-        lost=lost,
+        lost=run.lost,
+        replans=replans,
         steps_completed=len(ex.step_times),
         num_steps=len(ctrl.steps) - 1,
         timeouts=list(ex.timeouts),
         step_times=list(ex.step_times),
-        sim_time=float(t_end),
+        sim_time=float(log.t[-1]) if len(log.t) else float(run.t_end),
         wall_time=float(wall),
         trajectory=traj,
     )

@@ -15,6 +15,7 @@ from hierplan.execution.plan_reader import loads_plan
 from hierplan.execution.plant import PlantParams, add_planar_system
 from hierplan.execution.servo import FingerServo
 from hierplan.execution.simulate import SimulationParams, simulate
+from hierplan.viz.trajectory import trajectory_figure
 
 
 def _drive(drive: str, target, T=0.05):
@@ -81,6 +82,14 @@ def test_an_object_that_falls_off_the_table_ends_the_run_early():
     assert not r.success
     assert "fell below every obstacle" in r.lost and r.lost in r.reason
     assert r.sim_time < 1.5  # ended within a few simulated seconds, not at the time limit
+    # The figure shows the scene, not the fall.
+    fig = trajectory_figure(sc, plan, r)
+    xlo, xhi = fig.axes[0].get_xlim()
+    ylo, yhi = fig.axes[0].get_ylim()
+    box = scene_box(sc, 0.2)  # the scene grown by 0.2 m (padding and aspect of the axes)
+    assert box[0] - 0.1 <= xlo and xhi <= box[2] + 0.1, (xlo, xhi, box)
+    assert box[1] - 0.5 <= ylo and yhi <= box[3] + 0.5, (ylo, yhi, box)  # a 1.2 m wide scene
+    assert "left the scene" in fig._suptitle.get_text()
 
 
 def test_an_object_off_the_plan_ends_the_run_after_lost_time():

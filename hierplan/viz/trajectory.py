@@ -22,6 +22,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon as PolygonPatch
 
+from hierplan.execution.monitor import scene_box
 from hierplan.viz.figures import OBSTACLE_STYLE, figure_png
 from hierplan.viz.keyframes import (
     EXECUTED_COLOR,
@@ -128,7 +129,14 @@ def trajectory_figure(
     fig = Figure(figsize=(11.0, 6.0))
     gs = fig.add_gridspec(3, 2, width_ratios=(1.35, 1.0), hspace=0.12, wspace=0.18)
     ax = fig.add_subplot(gs[:, 0])
-    lo, hi = plan_extent(scenario, [*path, *X] if len(X) else list(path), 0.04)
+    # A lost object may fly or fall far: the axes show the scene, what lies beyond is cut.
+    box = scene_box(scenario, max(0.1, 2.0 * float(scenario.object.polygon.radius)))
+    Xc = X.copy()
+    if len(X):
+        Xc[:, 0] = np.clip(X[:, 0], box[0], box[2])
+        Xc[:, 1] = np.clip(X[:, 1], box[1], box[3])
+    cut = bool(len(X)) and not np.allclose(Xc[:, :2], X[:, :2])
+    lo, hi = plan_extent(scenario, [*path, *Xc] if len(X) else list(path), 0.04)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
@@ -203,6 +211,9 @@ def trajectory_figure(
             gid="planned",
         )
         a.plot(t, factor * X[:, r], color=EXECUTED_COLOR, lw=1.2, label="executed", gid="executed")
+        if cut and r < 2:
+            both = np.concatenate([ref[:, r], Xc[:, r]])
+            a.set_ylim(float(both.min()) - 0.02, float(both.max()) + 0.02)
         for _, _, b in result.step_times:
             a.axvline(b, color="#bbbbbb", lw=0.4, zorder=0)
         a.set_ylabel(label, fontsize=8)
@@ -217,7 +228,8 @@ def trajectory_figure(
     fig.suptitle(
         f"{result.scenario}: planned vs executed; final error "
         f"{1000 * result.position_error:.1f} mm, {math.degrees(result.angle_error):.2f} deg "
-        f"({verdict}); contact states {'followed' if result.states_followed else 'NOT followed'}",
+        f"({verdict}); contact states {'followed' if result.states_followed else 'NOT followed'}"
+        + ("; the object left the scene (cut at its bounds)" if cut else ""),
         fontsize=9,
     )
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.09, top=0.92)

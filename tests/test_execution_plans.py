@@ -62,9 +62,10 @@ def test_planner_plan_executes_to_the_goal_through_the_planned_states(name, sd):
     assert r.planned_states == p.state_sequence()
     assert r.states_followed and r.missing_state is None, r.summary()
     assert r.max_penetration < PENETRATION and r.max_finger_penetration < PENETRATION
-    # finger forces averaged over 50 ms stay within max_force (touch-down impulses are
-    # reported beside them, not judged)
-    assert r.within_force_limit, r.peak_finger_forces
+    # the drives stay within max_force, and so do the contact forces averaged over 50 ms on a
+    # plan that succeeds (touch-down impulses are reported beside them, not judged)
+    assert r.within_force_limit, r.peak_drive_forces
+    assert r.contacts_within_force_limit, r.peak_finger_forces
     assert max(r.peak_finger_forces) > 0.2 * sc.robot.max_force  # the fingers did work
 
 

@@ -155,6 +155,15 @@ class ExecutionResult:
 
     @property
     def within_force_limit(self) -> bool:
+        """Every finger's drive (what its actuators exert, as a vector) stayed within
+        ``max_force``. Contact forces are reported beside it: an object that falls onto a
+        finger can press on it harder than the finger pushes, as on a real robot."""
+        return all(f <= self.max_force * (1 + 1e-6) for f in self.peak_drive_forces)
+
+    @property
+    def contacts_within_force_limit(self) -> bool:
+        """Every finger's contact force averaged over ``force_window`` stayed within
+        ``max_force``."""
         return all(f <= self.max_force * (1 + 1e-6) for f in self.peak_finger_forces)
 
     def to_dict(self, trajectory_period: float = 0.05) -> dict:
@@ -190,6 +199,7 @@ class ExecutionResult:
                 "max_force_n": self.max_force,
                 "window_s": self.force_window,
                 "within_limit": self.within_force_limit,
+                "contacts_within_limit": self.contacts_within_force_limit,
                 "peak_drive_n": self.peak_drive_forces,
                 "time_at_limit_s": self.time_at_limit,
             },
@@ -234,14 +244,14 @@ class ExecutionResult:
             f"{len(self.timeouts)} transfer timeout(s)",
             f"  penetration       object {self.max_penetration * 1000:.2f} mm, "
             f"fingers {self.max_finger_penetration * 1000:.2f} mm",
-            "  finger forces     peak "
+            "  contact forces    peak "
             + ", ".join(f"{f:.2f}" for f in self.peak_finger_forces)
             + f" N over {1000 * self.force_window:.0f} ms, "
             + ", ".join(f"{f:.2f}" for f in self.peak_impulsive_forces)
             + f" N at one step (max_force {self.max_force:g} N)",
             "  finger drives     peak "
             + ", ".join(f"{f:.2f}" for f in self.peak_drive_forces)
-            + " N, at the limit "
+            + f" N ({'within' if self.within_force_limit else 'ABOVE'} max_force), at the limit "
             + ", ".join(f"{t:.2f}" for t in self.time_at_limit)
             + " s",
             *(

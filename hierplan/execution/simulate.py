@@ -80,7 +80,7 @@ class SimulationParams:
             (:class:`~hierplan.execution.monitor.LostObjectWatch`). ``None`` never ends a run
             early.
         replan_distance: with replanning, the object departs from the plan when a transfer
-            ends farther than this from its planned pose (m) ...
+            ends by timeout farther than this from its planned pose (m) ...
         replan_angle: ... or turned by more than this from it (rad), or when a contact of the
             step's planned state is missing (apart by more than ``state_tolerance``); being
             off the plan for ``lost_time`` and ending the plan away from the goal are
@@ -398,7 +398,8 @@ def _run(
                 failure = f"the run was stopped: {lost}"
                 break
         if can_replan:
-            cause = _departure(model, plan, params, ex.step_times[checked:], X)
+            ended = [st for st in ex.step_times[checked:] if st[0] in ex.timeouts]
+            cause = _departure(model, plan, params, ended, X)
             checked = len(ex.step_times)
             if cause:
                 break
@@ -420,8 +421,10 @@ def _departure(
     finished: list[tuple[int, float, float]],
     X: np.ndarray,
 ) -> str:
-    """Why the object departed from the plan at the end of a transfer just finished: a pose
-    off the planned one, or a planned contact missing ("" if it did not)."""
+    """Why the object departed from the plan at the end of a transfer that the controller gave
+    up on (``finished``: those that ended by timeout): a pose off the planned one, or a planned
+    contact missing ("" if it did not). A transfer that ended normally but a little off is
+    left to the controller's feedback in the steps that follow."""
     for k, _, t_end in finished:
         st = plan.steps[k]
         if st.kind != "transfer":

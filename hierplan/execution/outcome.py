@@ -18,6 +18,41 @@ import numpy as np
 from hierplan.contacts import ContactState, state_to_list, state_to_str
 
 
+@dataclass(frozen=True)
+class ReplanRecord:
+    """One replanning during an execution.
+
+    Attributes:
+        cause: what departed from the plan (a missed contact, a pose off the plan, the goal
+            not reached when the plan ended, the object off the plan for too long).
+        time: simulated time at which the departure was seen (s).
+        observed_pose: the object's pose, at rest after the fingers let go, planned from.
+        planning_time: wall-clock seconds of the new planning run.
+        ok: whether a new plan was found.
+        reason: why not (stage and reason), empty when ``ok``.
+        steps: steps of the new plan (0 when none).
+    """
+
+    cause: str
+    time: float
+    observed_pose: tuple[float, float, float]
+    planning_time: float
+    ok: bool
+    reason: str
+    steps: int
+
+    def to_dict(self) -> dict:
+        return {
+            "cause": self.cause,
+            "time_s": self.time,
+            "observed_pose": list(self.observed_pose),
+            "planning_time_s": self.planning_time,
+            "ok": self.ok,
+            "reason": self.reason,
+            "steps": self.steps,
+        }
+
+
 @dataclass
 class Trajectory:
     """Sampled simulation signals.
@@ -68,6 +103,8 @@ class ExecutionResult:
             actuation of its two joints) (N).
         time_at_limit: how long each finger's drive was saturated at ``max_force`` (s).
         lost: why the run ended early with the object lost (empty otherwise).
+        replans: the replannings, in order (empty without replanning); the contact states,
+            steps and timeouts above are those of the last plan executed.
         steps_completed: steps the controller finished (of ``num_steps``).
         num_steps: steps in the plan.
         timeouts: indices of transfers that ended by timeout.
@@ -99,6 +136,7 @@ class ExecutionResult:
     peak_drive_forces: list[float]
     time_at_limit: list[float]
     lost: str
+    replans: list[ReplanRecord]
     steps_completed: int
     num_steps: int
     timeouts: list[int]
@@ -117,6 +155,15 @@ class ExecutionResult:
 
     @property
     def within_force_limit(self) -> bool:
+        """Every finger's drive (what its actuators exert, as a vector) stayed within
+        ``max_force``. Contact forces are reported beside it: an object that falls onto a
+        finger can press on it harder than the finger pushes, as on a real robot."""
+        return all(f <= self.max_force * (1 + 1e-6) for f in self.peak_drive_forces)
+
+    @property
+    def contacts_within_force_limit(self) -> bool:
+        """Every finger's contact force averaged over ``force_window`` stayed within
+        ``max_force``."""
         return all(f <= self.max_force * (1 + 1e-6) for f in self.peak_finger_forces)
 
     def to_dict(self, trajectory_period: float = 0.05) -> dict:
@@ -152,10 +199,12 @@ class ExecutionResult:
                 "max_force_n": self.max_force,
                 "window_s": self.force_window,
                 "within_limit": self.within_force_limit,
+                "contacts_within_limit": self.contacts_within_force_limit,
                 "peak_drive_n": self.peak_drive_forces,
                 "time_at_limit_s": self.time_at_limit,
             },
             "lost": self.lost,
+            "replans": [r.to_dict() for r in self.replans],
             "steps": {
                 "completed": self.steps_completed,
                 "total": self.num_steps,
@@ -195,16 +244,25 @@ class ExecutionResult:
             f"{len(self.timeouts)} transfer timeout(s)",
             f"  penetration       object {self.max_penetration * 1000:.2f} mm, "
             f"fingers {self.max_finger_penetration * 1000:.2f} mm",
-            "  finger forces     peak "
+            "  contact forces    peak "
             + ", ".join(f"{f:.2f}" for f in self.peak_finger_forces)
             + f" N over {1000 * self.force_window:.0f} ms, "
             + ", ".join(f"{f:.2f}" for f in self.peak_impulsive_forces)
             + f" N at one step (max_force {self.max_force:g} N)",
             "  finger drives     peak "
             + ", ".join(f"{f:.2f}" for f in self.peak_drive_forces)
-            + " N, at the limit "
+            + f" N ({'within' if self.within_force_limit else 'ABOVE'} max_force), at the limit "
             + ", ".join(f"{t:.2f}" for t in self.time_at_limit)
             + " s",
+            *(
+                f"  replan {i + 1}          t = {r.time:.2f} s: {r.cause}; "
+                + (
+                    f"new plan of {r.steps} steps in {r.planning_time:.2f} s"
+                    if r.ok
+                    else f"no plan ({r.reason})"
+                )
+                for i, r in enumerate(self.replans)
+            ),
             f"  time              {self.sim_time:.2f} s simulated in {self.wall_time:.2f} s "
             f"({self.realtime_factor:.1f}x real time)",
         ]

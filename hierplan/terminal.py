@@ -171,19 +171,25 @@ def summary_table(result: PlanResult) -> Table:
     return table
 
 
-def margins_line(rc: object) -> str:
-    """``margins: friction 0.2, force 0.2, k 0.02 m g, 3 poses per transfer; smallest:
-    friction 0.213 (step 4), ...``: the margins the plan was made with and the smallest its
-    steps keep (empty when the result records none)."""
+def margins_line(rc: object, asked: object = None) -> str:
+    """``margins: friction 0.3, force 0.3, k 0.02 m g, 3 poses per transfer; smallest: friction
+    0.313 (step 4), ...``: the margins the plan keeps (and those asked for when fewer held) and
+    the smallest its steps' forces keep (empty when the result records none)."""
     m = getattr(rc, "margins", None)
     if m is None:
         return ""
-    held = (
-        "none (the paper's planner)"
-        if m.is_none
-        else f"friction {m.friction:g}, force {m.force:g}, k {m.k:g} m g, "
-        f"{m.transfer_poses} poses per transfer"
-    )
+
+    def text(x: object) -> str:
+        if x.is_none:  # type: ignore[attr-defined]
+            return "none (the paper's planner)"
+        return (
+            f"friction {x.friction:g}, force {x.force:g}, k {x.k:g} m g, "  # type: ignore[attr-defined]
+            f"{x.transfer_poses} poses per transfer"  # type: ignore[attr-defined]
+        )
+
+    held = text(m)
+    if asked is not None and asked != m:
+        held = f"{held}; no plan kept {text(asked)}"
     low: dict[str, tuple[float, int]] = {}
     for i, st in enumerate(getattr(rc, "steps", ())):
         for kind, v in (st.margins or {}).items():
@@ -208,7 +214,7 @@ def outcome_lines(result: PlanResult) -> list[str]:
         record = result.to_plan_file().extra.get("quality")  # computed with the plan file
         if record is not None:
             lines.append(PlanQuality.from_dict(record).summary())
-        line = margins_line(result.robot_contact)
+        line = margins_line(result.robot_contact, result.scenario.planner.margin)
         if line:
             lines.append(line)
     else:

@@ -40,7 +40,9 @@ def test_a_box_in_the_air_is_graspable_with_friction_and_force_enough():
     assert not graspable(_scenario(mu=0.1, max_force=3.5))(lifted)
     # on the table the bottom face is blocked, but two side points remain
     assert graspable(_scenario())(np.array([0.0, 0.04, 0.0]))
-    assert graspable(_scenario(fingers=3)) is None  # three points may close when two do not
+    # with three fingers, sets of three are tried too (one may push the weight from below)
+    assert graspable(_scenario(fingers=3))(lifted)
+    assert not graspable(_scenario(fingers=3, mu=0.1, max_force=3.5))(lifted)
 
 
 def test_poses_of_the_contact_path_stay_in_their_pieces():

@@ -113,8 +113,8 @@ class Margins:
             middle and end; ...). In ``[1, 16]``.
     """
 
-    friction: float = 0.2
-    force: float = 0.2
+    friction: float = 0.3
+    force: float = 0.3
     k: float = 0.02
     transfer_poses: int = 3
 

@@ -172,7 +172,7 @@ def summary_table(result: PlanResult) -> Table:
 
 
 def margins_line(rc: object, asked: object = None) -> str:
-    """``margins: friction 0.2, force 0.2, k 0.02 m g, 3 poses per transfer; smallest: friction
+    """``margins: friction 0.3, force 0.3, k 0.02 m g, 3 poses per transfer; smallest: friction
     0.313 (step 4), ...``: the margins the plan keeps (and those asked for when fewer held) and
     the smallest its steps' forces keep (empty when the result records none)."""
     m = getattr(rc, "margins", None)

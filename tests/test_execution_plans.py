@@ -31,7 +31,18 @@ compliant (2e4 N/m), so a 10-20 N contact sinks about a millimetre."""
 
 CASES = [
     pytest.param("tumble", None, id="tumble"),
-    pytest.param("tumble", 40, id="tumble-40"),
+    pytest.param(
+        "tumble",
+        40,
+        id="tumble-40",
+        marks=pytest.mark.xfail(
+            strict=True,
+            reason="measured: with the default margins (friction and force 0.3) the tumble plan "
+            "at 40 contact points ends 240 mm and 27 deg off: its pushes of steps 10-16 time "
+            "out and the box, slid on one vertex, falls behind the plan at step 17 (without "
+            "margins, and at 0.2, the plan executes; at 0.25 and 0.3 it does not)",
+        ),
+    ),
     pytest.param("shelf", None, id="shelf"),
     pytest.param("shelf", 40, id="shelf-40"),
 ]

@@ -156,7 +156,7 @@ def test_more_fingers_where_two_cannot():
     two = dataclasses.replace(sc, robot=RobotSpec(2, 0.8, 10.0))
     assert not hierplan.plan(two)
     r = hierplan.plan(sc)
-    assert r and r.robot_contact.margins == Margins()
+    assert r and r.robot_contact.margins == Margins().scaled(0.5)  # half of them hold
     assert max(sum(f is not None for f in st.fingers) for st in r.robot_contact.steps) == 3
     assert hierplan.check(sc, r)
     e = hierplan.simulate(sc, r)
@@ -193,7 +193,7 @@ def test_graspability_with_three_fingers():
 def test_parse_margins():
     assert parse_margins("0.1") == Margins(0.1, 0.1, Margins().k, Margins().transfer_poses)
     assert parse_margins("0") == parse_margins("none") == Margins.none()
-    assert parse_margins("force=0.1,transfer_poses=5") == Margins(0.2, 0.1, 0.02, 5)
+    assert parse_margins("force=0.1,transfer_poses=5") == Margins(0.3, 0.1, 0.02, 5)
     for bad, words in (
         ("1.5", "friction must be in [0, 1)"),
         ("x", "friction must be a number"),
@@ -214,7 +214,7 @@ def test_margin_in_the_scenario_file():
     sc = read_scenario_text(text + "planner: {margin: 0}\n")
     assert sc.planner.margin == Margins.none()
     sc = read_scenario_text(text + "planner: {margin: {k: 0.1}}\n")
-    assert sc.planner.margin == Margins(0.2, 0.2, 0.1, 3)
+    assert sc.planner.margin == Margins(0.3, 0.3, 0.1, 3)
     with pytest.raises(ScenarioError) as e:
         read_scenario_text(text + "planner: {margin: {friction: 1, push: 2, transfer_poses: 0}}\n")
     msg = str(e.value)

@@ -75,7 +75,7 @@ def test_tumble_plan_passes_the_independent_check(tumble_run, capsys):
         "time_limit_s": 600.0,
         "prehensile": False,
         "contact_tolerance": 1e-3,
-        "margin": {"friction": 0.2, "force": 0.2, "k": 0.02, "transfer_poses": 3},
+        "margin": {"friction": 0.3, "force": 0.3, "k": 0.02, "transfer_poses": 3},
     }
 
 

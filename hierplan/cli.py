@@ -380,6 +380,64 @@ def cmd_family(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# --------------------------------------------------------------- sweep, report, robustness
+
+
+def _sweep_arguments(p: argparse.ArgumentParser) -> None:
+    from hierplan.sweep.cli import add_sweep_arguments
+
+    add_sweep_arguments(p)
+
+
+@command(
+    "sweep",
+    "run every point of a sweep config on Dask (a local cluster, or --scheduler); one Parquet "
+    "row per point in DIR, resumed where a stopped run left off; exit 0 when every point has "
+    "its row, 1 when some are left, 2 on bad input",
+    _sweep_arguments,
+)
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from hierplan.sweep.cli import run_sweep_command
+
+    return run_sweep_command(args)
+
+
+def _sweep_report_arguments(p: argparse.ArgumentParser) -> None:
+    from hierplan.sweep.cli import add_report_arguments
+
+    add_report_arguments(p)
+
+
+@command(
+    "sweep-report",
+    "summarise a sweep's rows: success rates and times per parameter value, failures by stage "
+    "and reason; write DIR/report.md and DIR/figures/",
+    _sweep_report_arguments,
+)
+def cmd_sweep_report(args: argparse.Namespace) -> int:
+    from hierplan.sweep.cli import run_report_command
+
+    return run_report_command(args)
+
+
+def _robustness_arguments(p: argparse.ArgumentParser) -> None:
+    from hierplan.sweep.cli import add_robustness_arguments
+
+    add_robustness_arguments(p)
+
+
+@command(
+    "robustness",
+    "plan a scenario once, execute the plan in N perturbed worlds (frictions, mass, start pose) "
+    "on Dask; report the success rate, final errors and where failures happen",
+    _robustness_arguments,
+)
+def cmd_robustness(args: argparse.Namespace) -> int:
+    from hierplan.sweep.cli import run_robustness_command
+
+    return run_robustness_command(args)
+
+
 # ---------------------------------------------------------------------------------- main
 
 

@@ -42,7 +42,13 @@ LAYERS: list[tuple[str, ...]] = [
         "hierplan.family",
     ),
     ("hierplan.api", "hierplan"),
-    ("hierplan.cli", "hierplan.plan_cli", "hierplan.bench", "hierplan.__main__"),
+    (
+        "hierplan.cli",
+        "hierplan.plan_cli",
+        "hierplan.bench",
+        "hierplan.sweep",
+        "hierplan.__main__",
+    ),
 ]
 
 

@@ -1,0 +1,212 @@
+"""How robust a plan's execution is (``hierplan robustness SCENARIO -n N``).
+
+The scenario is planned once with its own settings; the plan is then executed ``N`` times, each
+in a perturbed world (:func:`hierplan.execution.perturb.perturb`: every friction coefficient
+by up to +-30 %, the mass by up to +-20 %, the start pose by up to +-2 mm and +-1 degree;
+world ``k`` drawn with seed ``seed + k``) while the controller keeps the nominal model. Each
+execution is one point of the sweep machinery (:mod:`hierplan.sweep.engine`): a task of a Dask
+cluster, a Parquet row in ``DIR``, done once (a second run with the same ``DIR`` does only the
+executions missing).
+
+The report gives the success rate, the final errors, where the failures happen (the step the
+controller had reached, its kind, and the execution's reason with its numbers as ``#``), and
+the perturbations of the failed executions beside those of the successful ones; the figure
+(``DIR/robustness.png``) plots every execution's final position and angle error, successes
+and failures marked, with the success tolerance.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from hierplan.sweep.points import Point
+from hierplan.sweep.report import error_table, markdown_table, normalise_reason, quantile
+
+if TYPE_CHECKING:
+    from hierplan.execution.perturb import PerturbationRanges
+    from hierplan.plan_file import Plan
+    from hierplan.scenario import Scenario
+
+FIGURE = "robustness.png"
+
+
+def robustness_points(
+    scenario: Scenario,
+    text: str,
+    plan: Plan,
+    n: int,
+    seed: int = 0,
+    ranges: PerturbationRanges | None = None,
+    params: Sequence[tuple[str, Any]] = (),
+) -> list[Point]:
+    """The ``n`` executions of ``plan`` in the perturbed worlds ``seed .. seed + n - 1``.
+
+    Args:
+        scenario: the nominal scenario.
+        text: its file's text (shipped to the workers).
+        plan: the plan to execute.
+        n: how many executions.
+        seed: seed of the first perturbed world.
+        ranges: the perturbation ranges (default :class:`PerturbationRanges`).
+        params: values of simulate parameters of :data:`hierplan.sweep.points.PARAMETERS`.
+    """
+    from hierplan.execution.perturb import PerturbationRanges
+
+    plan_text = json.dumps(plan.to_dict(), sort_keys=True)
+    r = ranges or PerturbationRanges()
+    return [
+        Point(
+            scenario=scenario.name,
+            source=scenario.source,
+            kind="",
+            text=text,
+            params=tuple(sorted(params)),
+            check=False,
+            simulate=True,
+            perturbation=seed + k,
+            ranges=r,
+            plan_text=plan_text,
+        )
+        for k in range(n)
+    ]
+
+
+def _step_reached(row: dict[str, Any], kinds: Sequence[str]) -> str:
+    done, total = row.get("exec_steps_completed"), row.get("exec_num_steps")
+    if done is None or total is None:
+        return "-"
+    if done >= total:
+        return f"all {total} steps done (final pose)"
+    k = done + 1
+    kind = kinds[k] if k < len(kinds) else "?"
+    return f"step {k} of {total} ({kind})"
+
+
+def _medians(rows: list[dict[str, Any]]) -> list[Any]:
+    def med(key: str, scale: float = 1.0) -> float | None:
+        values = [scale * r[key] for r in rows if r.get(key) is not None]
+        return quantile(values, 0.5)
+
+    def lowest_friction(r: dict[str, Any]) -> float | None:
+        return min(json.loads(r["friction_scales"]).values()) if r.get("friction_scales") else None
+
+    lows = [lowest_friction(r) for r in rows]
+    return [
+        len(rows),
+        med("mass_scale"),
+        med("robot_friction_scale"),
+        quantile([v for v in lows if v is not None], 0.5),
+        quantile([1000.0 * abs(r["start_dx_m"]) for r in rows if r.get("start_dx_m") is not None], 0.5),
+        quantile(
+            [math.degrees(abs(r["start_dtheta_rad"])) for r in rows if r.get("start_dtheta_rad") is not None],
+            0.5,
+        ),
+    ]
+
+
+def robustness_report(
+    rows: list[dict[str, Any]], plan: Plan, title: str, ranges: PerturbationRanges
+) -> str:
+    """The Markdown report of the module docstring."""
+    ok = [r for r in rows if r.get("exec_success")]
+    errors = [r for r in rows if r["status"] == "error"]
+    bad = [r for r in rows if not r.get("exec_success") and r["status"] != "error"]
+    seeds = sorted(r["perturbation"] for r in rows if r.get("perturbation") is not None)
+    head = [
+        f"## Robustness: {title}",
+        "",
+        f"The plan (`plan_sha` {rows[0]['plan_sha'] if rows else '-'}, {len(plan.steps)} steps) "
+        f"executed in {len(rows)} perturbed worlds"
+        + (f" (seeds {seeds[0]}-{seeds[-1]})" if seeds else "")
+        + f": every friction coefficient times U(1 -+ {ranges.friction:g}), the mass times "
+        f"U(1 -+ {ranges.mass:g}), the start moved by U(+-{1000 * ranges.position:g} mm) in x "
+        f"and y and U(+-{math.degrees(ranges.angle):g} deg), then pushed out of any overlap. "
+        "The controller keeps the nominal model.",
+        "",
+        f"**Goal reached: {len(ok)}/{len(rows)}**"
+        + (f" ({100.0 * len(ok) / len(rows):.0f}%)" if rows else "")
+        + (f"; {len(errors)} error(s)" if errors else "")
+        + ".",
+    ]
+    parts = ["\n".join(head)]
+    executed = [r for r in rows if r.get("exec_success") is not None]
+    if executed:
+        parts.append("### Final errors\n\n" + error_table(executed))
+    if bad or errors:
+        kinds = [s.kind for s in plan.steps]
+        groups: dict[tuple[str, str], int] = {}
+        for r in bad:
+            key = (_step_reached(r, kinds), normalise_reason(r.get("exec_reason"), 140))
+            groups[key] = groups.get(key, 0) + 1
+        for r in errors:
+            key = (f"error in {r.get('stage')}", normalise_reason(r.get("error"), 140))
+            groups[key] = groups.get(key, 0) + 1
+        table = [[a, n, b] for (a, b), n in sorted(groups.items(), key=lambda kv: -kv[1])]
+        parts.append(
+            "### Where the failures happen\n\n"
+            + markdown_table(["step reached", "executions", "reason"], table)
+        )
+        parts.append(
+            "### Perturbations of the failures and of the successes (medians)\n\n"
+            + markdown_table(
+                [
+                    "executions",
+                    "count",
+                    "mass scale",
+                    "finger friction scale",
+                    "lowest obstacle friction scale",
+                    "start offset in x (mm, abs)",
+                    "start offset in theta (deg, abs)",
+                ],
+                [["failed", *_medians(bad)], ["reached the goal", *_medians(ok)]],
+            )
+        )
+    return "\n\n".join(parts) + "\n"
+
+
+def robustness_figure(rows: list[dict[str, Any]], path: Path, title: str, dpi: int = 120) -> Path:
+    """Final position and angle errors of every execution, successes and failures marked,
+    with the success tolerance (written atomically to ``path``)."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hierplan.execution.simulate import DEFAULT_ANGLE_TOLERANCE, DEFAULT_POSITION_TOLERANCE
+    from hierplan.io import write_atomic
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for success, style, label in ((True, "o", "goal reached"), (False, "x", "failed")):
+        sel = [
+            r
+            for r in rows
+            if r.get("exec_success") is not None and bool(r["exec_success"]) == success
+        ]
+        if sel:
+            ax.plot(
+                [1000.0 * r["position_error_m"] for r in sel],
+                [math.degrees(r["angle_error_rad"]) for r in sel],
+                style,
+                color="tab:green" if success else "tab:red",
+                label=f"{label} ({len(sel)})",
+                alpha=0.8,
+            )
+    ax.axvline(1000.0 * DEFAULT_POSITION_TOLERANCE, color="grey", ls="--", lw=1)
+    ax.axhline(math.degrees(DEFAULT_ANGLE_TOLERANCE), color="grey", ls="--", lw=1)
+    ax.set_xscale("symlog", linthresh=1.0)
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_xlabel("final position error (mm)")
+    ax.set_ylabel("final angle error (deg)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    return write_atomic(path, buf.getvalue())

@@ -176,6 +176,5 @@ def push_out(scenario: Scenario, X_WO: np.ndarray, clearance: float) -> tuple[np
         X[:2] -= step * np.asarray(deepest.normal_W, dtype=float)
         moved += step
     raise RuntimeError(
-        f"{scenario.name}: the perturbed start still overlaps an obstacle after "
-        f"{MAX_PUSHES} pushes"
+        f"{scenario.name}: the perturbed start still overlaps an obstacle after {MAX_PUSHES} pushes"
     )

@@ -66,9 +66,12 @@ def add_executor_arguments(p: argparse.ArgumentParser) -> None:
         "--resume",
         dest="fresh",
         action="store_false",
+        default=False,
         help="do only the points DIR has no row for (the default)",
     )
-    r.add_argument("--fresh", action="store_true", help="delete DIR's rows and start over")
+    r.add_argument(
+        "--fresh", action="store_true", default=False, help="delete DIR's rows and start over"
+    )
 
 
 def _open_store(out: Path, ids: list[str], fresh: bool):  # noqa: ANN202
@@ -108,7 +111,9 @@ def _summary_line(summary: Any, out: Path) -> str:
     return (
         f"{summary.points} points: {summary.ran} run now in {summary.wall_s:.1f} s "
         f"({summary.failed} failed, {summary.errors} errors), {summary.stored_before} stored "
-        f"before" + (f", {left} left to do" if left else "") + f"; rows in {out / 'results.parquet'}"
+        f"before"
+        + (f", {left} left to do" if left else "")
+        + f"; rows in {out / 'results.parquet'}"
     )
 
 

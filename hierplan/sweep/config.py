@@ -242,7 +242,9 @@ class _Reader:
             if other is e:
                 unique.append(e)
             elif other.text != e.text:
-                self.bad("scenarios", f"two scenarios are called {e.name!r}: {other.source}, {e.source}")
+                self.bad(
+                    "scenarios", f"two scenarios are called {e.name!r}: {other.source}, {e.source}"
+                )
         return unique
 
     def files(self, entry: str, where: str) -> list[ScenarioEntry]:
@@ -342,8 +344,9 @@ class _Reader:
             for k, v in enumerate(values):
                 why = p.check(v)
                 if why:
-                    self.bad(f"grid.{name}[{k}]" if isinstance(spec[name], list) else
-                             f"grid.{name}", why)
+                    self.bad(
+                        f"grid.{name}[{k}]" if isinstance(spec[name], list) else f"grid.{name}", why
+                    )
             if p.kind == "float":
                 values = [float(v) if isinstance(v, int | float) else v for v in values]
             if len(set(map(repr, values))) != len(values):

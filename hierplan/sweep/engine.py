@@ -226,9 +226,7 @@ def run_sweep(
         if progress is not None:
             progress.close()
         store.consolidate(p.id for p in points)
-    return RunSummary(
-        len(points), stored_before, ran, n_failed, n_errors, time.perf_counter() - t0
-    )
+    return RunSummary(len(points), stored_before, ran, n_failed, n_errors, time.perf_counter() - t0)
 
 
 def map_points(points: Sequence[Point], executor: Executor) -> list[dict[str, Any]]:

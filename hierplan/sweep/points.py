@@ -393,8 +393,7 @@ def _plan(point: Point, scenario: Scenario, given: dict[str, Any], row: dict[str
             object_pose_nodes=s.object_pose.nodes,
             robot_contact_nodes=s.robot_contact.nodes,
             programs_solved=sum(
-                st.programs_solved or 0
-                for st in (s.object_contact, s.object_pose, s.robot_contact)
+                st.programs_solved or 0 for st in (s.object_contact, s.object_pose, s.robot_contact)
             ),
             backtracks=result.backtracks,
             attempts=result.attempts_total,

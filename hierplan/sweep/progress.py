@@ -2,8 +2,8 @@
 
 On a terminal a live ``rich`` bar shows the points done of all (rows stored by an earlier run
 included), the failures so far and an estimate of the time left (the points left at the rate
-points have been finishing in this run); failed points are printed above it. Elsewhere (a pipe, a file) one plain line per
-finished point::
+points have been finishing in this run); failed points are printed above it. Elsewhere (a
+pipe, a file) one plain line per finished point::
 
     [  3/40] ok    tumble, seed 2, surface_discretization 12       2.1 s  failed 0, ~74 s left
 """

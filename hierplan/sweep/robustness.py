@@ -100,9 +100,15 @@ def _medians(rows: list[dict[str, Any]]) -> list[Any]:
         med("mass_scale"),
         med("robot_friction_scale"),
         quantile([v for v in lows if v is not None], 0.5),
-        quantile([1000.0 * abs(r["start_dx_m"]) for r in rows if r.get("start_dx_m") is not None], 0.5),
         quantile(
-            [math.degrees(abs(r["start_dtheta_rad"])) for r in rows if r.get("start_dtheta_rad") is not None],
+            [1000.0 * abs(r["start_dx_m"]) for r in rows if r.get("start_dx_m") is not None], 0.5
+        ),
+        quantile(
+            [
+                math.degrees(abs(r["start_dtheta_rad"]))
+                for r in rows
+                if r.get("start_dtheta_rad") is not None
+            ],
             0.5,
         ),
     ]

@@ -72,9 +72,7 @@ class ResultStore:
             return s.empty_table()
         t = pa.concat_tables(tables, promote_options="permissive")
         columns = [
-            t.column(f.name).cast(f.type)
-            if f.name in t.column_names
-            else pa.nulls(len(t), f.type)
+            t.column(f.name).cast(f.type) if f.name in t.column_names else pa.nulls(len(t), f.type)
             for f in s
         ]
         return pa.Table.from_arrays(columns, schema=s)

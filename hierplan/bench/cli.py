@@ -43,6 +43,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--count", type=int, default=40, help="tasks of the family benchmark (default: 40)"
     )
+    g = p.add_mutually_exclusive_group()
+    g.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="run the cells (tasks) on a local Dask cluster of N worker processes; default 1: "
+        "one after another in this process, as the timings need an idle machine",
+    )
+    g.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="run the cells (tasks) on an existing Dask cluster",
+    )
 
 
 def run_cli(args: argparse.Namespace, command: str | None = None) -> int:
@@ -54,25 +69,34 @@ def run_cli(args: argparse.Namespace, command: str | None = None) -> int:
         return 2
     out = None if args.no_write else (args.out or models.parent / "docs" / "benchmarks.md")
     cmd = command if command is not None else "hierplan bench " + " ".join(sys.argv[2:])
-    if getattr(args, "family", False):
-        from hierplan.bench.family import run_family
+    if getattr(args, "family", False) and args.count < 1:
+        print(f"--count must be >= 1, got {args.count}", file=sys.stderr)
+        return 2
+    workers = getattr(args, "workers", 1)
+    if workers < 1:
+        print(f"--workers must be >= 1, got {workers}", file=sys.stderr)
+        return 2
+    from hierplan.sweep.engine import make_executor
 
-        if args.count < 1:
-            print(f"--count must be >= 1, got {args.count}", file=sys.stderr)
-            return 2
-        run_family(args.count, args.seed, out, cmd.strip())
-        return 0
-    cfg = BenchConfig(
-        models=models,
-        seed=args.seed,
-        trials_ia=args.trials_ia,
-        trials=args.trials,
-        combined_cap_s=args.combined_cap,
-        quick=args.quick,
-        out=out,
-        command=cmd.strip(),
-    )
-    run(cfg)
+    scheduler = getattr(args, "scheduler", None)
+    with make_executor(workers == 1 and scheduler is None, scheduler, workers) as executor:
+        if getattr(args, "family", False):
+            from hierplan.bench.family import run_family
+
+            run_family(args.count, args.seed, out, cmd.strip(), executor=executor)
+            return 0
+        cfg = BenchConfig(
+            models=models,
+            seed=args.seed,
+            trials_ia=args.trials_ia,
+            trials=args.trials,
+            combined_cap_s=args.combined_cap,
+            quick=args.quick,
+            out=out,
+            command=cmd.strip(),
+            executor=executor,
+        )
+        run(cfg)
     return 0
 
 

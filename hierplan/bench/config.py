@@ -1,11 +1,12 @@
 """What a benchmark run does: :class:`BenchConfig` (scenarios, seeds, trials, the grids of
-Sec. V's Tables I-III, the combined planner's cap, where to write).
+Sec. V's Tables I-III, the combined planner's cap, where to write, what runs the cells).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 
 @dataclass
@@ -21,6 +22,8 @@ class BenchConfig:
         quick: a small grid (for a smoke run): fewer cells.
         out: the Markdown file to write (``None``: none).
         command: the command line, for the header.
+        executor: runs the cells of each table
+            (:class:`~hierplan.sweep.engine.Executor`; ``None``: serially in this process).
     """
 
     models: Path
@@ -35,3 +38,4 @@ class BenchConfig:
     shelf_poses: tuple[int, ...] = (3, 5, 10)
     discretizations: tuple[int, ...] = (12, 20, 40)
     table2_poses: tuple[int, ...] = (5, 10)
+    executor: Any = None

@@ -9,20 +9,29 @@ steps). Targets: every task planned within :data:`TIME_TARGET_S` at the defaults
 valid, the median detour ratio at most :data:`MEDIAN_DETOUR_TARGET` and none above
 :data:`MAX_DETOUR_TARGET`.
 
-The section is written into ``docs/benchmarks.md`` between markers, beside the paper's tables
-(:func:`~hierplan.bench.report.replace_section`).
+The tasks run as points of the sweep machinery (:mod:`hierplan.sweep`), serially in this
+process unless another executor is given. The section is written into ``docs/benchmarks.md``
+between markers, beside the paper's tables (:func:`~hierplan.bench.report.replace_section`).
 """
 
 from __future__ import annotations
 
+import math
 import statistics
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from hierplan.bench.machine import machine_description
 from hierplan.bench.report import Report, replace_section
+from hierplan.sweep.engine import Executor, SerialExecutor
+from hierplan.sweep.points import Point, run_point
+
+if TYPE_CHECKING:
+    from hierplan.family import Task
 
 TIME_TARGET_S = 10.0
 MEDIAN_DETOUR_TARGET = 1.5
@@ -46,32 +55,37 @@ class FamilyRow:
     steps: int | None
 
 
-def run_task(name: str, kind: str, text: str, time_limit_s: float | None = None) -> FamilyRow:
-    """Plans one task at its defaults and checks the plan."""
-    import hierplan
-    from hierplan.quality import plan_quality
+def family_points(tasks: Sequence[Task], time_limit_s: float | None = None) -> list[Point]:
+    """One sweep point per task: planned at its defaults (seed included), the plan checked."""
+    params = () if time_limit_s is None else (("time_limit_s", float(time_limit_s)),)
+    return [
+        Point(
+            scenario=t.name,
+            source=t.filename,
+            kind=t.kind,
+            text=t.text,
+            params=params,
+            check=True,
+        )
+        for t in tasks
+    ]
 
-    scenario = hierplan.loads_scenario(text, f"{name}.yaml")
-    t0 = time.perf_counter()
-    result = hierplan.plan(scenario, time_limit_s=time_limit_s)
-    elapsed = time.perf_counter() - t0
-    valid, detour, steps = False, None, None
-    if result:
-        plan = result.to_plan_file()
-        valid = bool(hierplan.check(scenario, plan))
-        q = plan_quality(scenario, plan)
-        detour, steps = (None, None) if q is None else (q.detour_ratio, q.steps)
+
+def family_row(row: dict[str, Any]) -> FamilyRow:
+    """The benchmark's row of a sweep row (the planning time is :func:`hierplan.plan`'s wall
+    time alone, loading and checking excluded)."""
+    ok = row["status"] == "success"
     return FamilyRow(
-        name,
-        kind,
-        result.status.value,
-        result.stage,
-        result.reason,
-        elapsed,
-        result.backtracks,
-        valid,
-        detour,
-        steps,
+        row["scenario"],
+        row["kind"],
+        row["status"],
+        row["stage"],
+        row["reason"] or "",
+        row["plan_time_s"] if row["plan_time_s"] is not None else math.nan,
+        row["backtracks"] or 0,
+        bool(row["valid"]) if ok else False,
+        row["detour_ratio"] if ok else None,
+        row["steps"] if ok else None,
     )
 
 
@@ -118,27 +132,38 @@ def run_family(
     out: Path | None = None,
     command: str = "hierplan bench --family",
     time_limit_s: float | None = None,
+    executor: Executor | None = None,
 ) -> tuple[list[FamilyRow], str]:
     """Runs the family benchmark; writes its section into ``out`` when given.
 
-    Returns the rows and the Markdown section.
+    The tasks are points of the sweep machinery (:func:`family_points`), run by ``executor``
+    (default: :class:`~hierplan.sweep.engine.SerialExecutor`, one after another in this
+    process, as the timings need).
+
+    Returns the rows (in task order) and the Markdown section.
     """
     from hierplan.family import KINDS, generate_family
+    from hierplan.sweep.points import error_row
 
+    executor = executor or SerialExecutor()
     tasks = generate_family(count, seed)
-    rows: list[FamilyRow] = []
+    points = family_points(tasks, time_limit_s)
+    by_index: dict[int, FamilyRow] = {}
     t_start = time.perf_counter()
-    for k, task in enumerate(tasks):
-        row = run_task(task.name, task.kind, task.text, time_limit_s)
-        rows.append(row)
+    for k, out_k in executor.map_unordered(run_point, points, [p.id for p in points]):
+        sweep_row = (
+            out_k if isinstance(out_k, dict) else error_row(points[k], "worker", out_k.message)
+        )
+        row = by_index[k] = family_row(sweep_row)
         mark = "ok  " if row.status == "success" and row.valid else "FAIL"
         detour = "" if row.detour is None else f" detour {row.detour:.2f}"
         print(
-            f"[{k + 1:3d}/{len(tasks)}] {mark} {task.name:<14} {row.time_s:6.2f} s "
+            f"[{len(by_index):3d}/{len(tasks)}] {mark} {row.name:<14} {row.time_s:6.2f} s "
             f"backtracks {row.backtracks}{detour} {row.reason[:90]}",
             file=sys.stderr,
             flush=True,
         )
+    rows = [by_index[k] for k in range(len(tasks))]
     kinds = [k for k in KINDS if any(r.kind == k for r in rows)]
     summary = summarise(rows, kinds)
     total = summary[-1]
@@ -155,9 +180,11 @@ def run_family(
         f"- Machine: {machine_description()}\n"
         f"- Date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}\n"
         f"- Command: `{command}`\n"
+        f"- Points run: {executor.describe()} (the sweep machinery, `hierplan/sweep/`)\n"
         f"- {len(tasks)} tasks of `hierplan family --count {count} --seed {seed}` "
-        "(`docs/family.md`), each planned at the scenario defaults one after another "
-        "(planning time: `hierplan.plan` alone), every plan re-checked by the validator. "
+        "(`docs/family.md`), each planned at the scenario defaults"
+        + (" one after another " if isinstance(executor, SerialExecutor) else " ")
+        + "(planning time: `hierplan.plan` alone), every plan re-checked by the validator. "
         f"Targets: all planned within {TIME_TARGET_S:g} s, all valid, median detour ratio "
         f"<= {MEDIAN_DETOUR_TARGET:g}, none above {MAX_DETOUR_TARGET:g} "
         f"(`hierplan/quality.py`): **{'met' if met else 'not met'}**. "

@@ -21,6 +21,7 @@ from hierplan.bench.machine import machine_description
 from hierplan.bench.paper import PAPER_IA, PAPER_IB, PAPER_II, PAPER_IIIA, PAPER_IIIB
 from hierplan.bench.report import Report, Steps, kept_sections
 from hierplan.bench.tables import speed_targets, table_2, table_a, table_b
+from hierplan.sweep.engine import SerialExecutor
 
 EXTRA_SECTIONS = ("family", "clutter")
 """Sections of the file other benchmarks write, kept when the paper's tables are rewritten."""
@@ -40,6 +41,8 @@ def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
         f"- Machine: {machine_description()}",
         f"- Date: {now}",
         f"- Command: `{cfg.command}`",
+        f"- Cells run: {(cfg.executor or SerialExecutor()).describe()} (the sweep machinery, "
+        "`hierplan/sweep/`)",
         f"- Seed {cfg.seed}; Table Ia averaged over {cfg.trials_ia} seeds, the others over "
         f"{cfg.trials}; combined planner capped at {cfg.combined_cap_s:g} s per Table II cell.",
         "- Times are wall-clock seconds on this machine, beside the paper's (Python + Box2D + "

@@ -17,7 +17,10 @@ we varied ...").
   measured cells and the paper's.
 
 Each returns rows of measured figures; :mod:`hierplan.bench.paper_tables` puts them beside the
-paper's numbers.
+paper's numbers. The cells of a table (one setting each: :func:`cell_a`, :func:`cell_b`,
+:func:`cell_2`) run through the executors of the sweep machinery (:mod:`hierplan.sweep.engine`,
+:func:`run_cells`): serially in this process by default, as the timings need; on Dask with
+``hierplan bench --workers N`` or ``--scheduler``, when only the counts and verdicts matter.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from hierplan.bench.check import validity
+from hierplan.sweep.engine import SerialExecutor, TaskFailed
 
 
 def _mean(xs: Sequence[float]) -> float | int | None:
@@ -38,82 +42,104 @@ def _mean(xs: Sequence[float]) -> float | int | None:
     return statistics.fmean(xs)
 
 
-def table_a(scenario, cpath, poses_grid, trials, cfg, step) -> list[tuple[int, dict]]:  # noqa: ANN001
+def run_cells(executor, fn, cells, step, what) -> list:  # noqa: ANN001
+    """``fn(cell)`` for every cell through ``executor`` (serial by default: timings need an
+    idle machine), in cell order; ``step(what(cell))`` as each finishes.
+
+    Raises:
+        RuntimeError: when a cell raised (a benchmark without one of its cells is no table).
+    """
+    out: list = [None] * len(cells)
+    for i, res in (executor or SerialExecutor()).map_unordered(fn, cells):
+        if isinstance(res, TaskFailed):
+            raise RuntimeError(f"{what(cells[i])}: {res.message}")
+        out[i] = res
+        step(what(cells[i]))
+    return out
+
+
+def cell_a(cell: tuple) -> dict:
+    """One row of Table Ia/IIIa: the OPG alone over ``trials`` seeds, and a whole plan."""
     from hierplan.planners import plan
     from hierplan.planners.object_pose import plan_object_poses
 
-    rows = []
-    for k in poses_grid:
-        nodes, path, times = [], [], []
-        for t in range(trials):
-            step(f"{scenario.name}: OPG, {k} poses per state, trial {t + 1}/{trials}")
-            op = plan_object_poses(scenario, cpath, seed=cfg.seed + t, poses_per_state=k)
-            if op:
-                nodes.append(op.counts.nodes)
-                path.append(op.counts.path_graph_nodes)
-                times.append(op.time_s)
-        step(f"{scenario.name}: whole plan, {k} poses per state")
-        res = plan(scenario, seed=cfg.seed, poses_per_state=k, contact_path=cpath)
-        rows.append(
-            (
-                k,
-                {
-                    "nodes": _mean(nodes),
-                    "path": _mean(path),
-                    "time": _mean(times),
-                    "found": f"{len(times)}/{trials}",
-                    "check": validity(scenario, res),
-                },
-            )
-        )
-    return rows
+    scenario, cpath, k, trials, seed = cell
+    nodes, path, times = [], [], []
+    for t in range(trials):
+        op = plan_object_poses(scenario, cpath, seed=seed + t, poses_per_state=k)
+        if op:
+            nodes.append(op.counts.nodes)
+            path.append(op.counts.path_graph_nodes)
+            times.append(op.time_s)
+    res = plan(scenario, seed=seed, poses_per_state=k, contact_path=cpath)
+    return {
+        "nodes": _mean(nodes),
+        "path": _mean(path),
+        "time": _mean(times),
+        "found": f"{len(times)}/{trials}",
+        "check": validity(scenario, res),
+    }
+
+
+def table_a(scenario, cpath, poses_grid, trials, cfg, step) -> list[tuple[int, dict]]:  # noqa: ANN001
+    cells = [(scenario, cpath, k, trials, cfg.seed) for k in poses_grid]
+    rows = run_cells(
+        cfg.executor,
+        cell_a,
+        cells,
+        step,
+        lambda c: f"{scenario.name}: OPG, {c[2]} poses per state, {trials} trial(s), whole plan",
+    )
+    return list(zip(poses_grid, rows, strict=True))
+
+
+def cell_b(cell: tuple) -> dict:
+    """One row of Table Ib/IIIb: the RCG alone on a pose path, and a whole plan."""
+    from hierplan.planners import plan
+    from hierplan.planners.robot_contact import plan_robot_contacts
+
+    scenario, cpath, path_, motions, poses, d, trials, seed = cell
+    nodes, path, times, programs, clar = [], [], [], [], []
+    for _ in range(trials):
+        rc = plan_robot_contacts(scenario, path_, motions, surface_discretization=d)
+        nodes.append(rc.counts.nodes)
+        path.append(rc.counts.path_nodes)
+        times.append(rc.time_s)
+        programs.append(rc.counts.programs_solved)
+        clar.append(rc.counts.clarabel_time_s)
+    res = plan(
+        scenario, seed=seed, poses_per_state=poses, surface_discretization=d, contact_path=cpath
+    )
+    solver_time = _mean(times)
+    n_prog = _mean(programs) or 0
+    return {
+        "nodes": _mean(nodes),
+        "path": _mean(path),
+        "time": solver_time,
+        "programs": n_prog,
+        "per_program": 1e6 * solver_time / n_prog if n_prog else None,
+        "clarabel_per_program": 1e6 * _mean(clar) / n_prog if n_prog else None,
+        "check": validity(scenario, res),
+    }
 
 
 def table_b(scenario, cpath, poses, discs, cfg, step) -> tuple[int, list[tuple[int, dict]]]:  # noqa: ANN001
     from hierplan.planners import plan
-    from hierplan.planners.robot_contact import plan_robot_contacts
 
     step(f"{scenario.name}: the pose path of a plan with {poses} poses per state")
     base = plan(scenario, seed=cfg.seed, poses_per_state=poses, contact_path=cpath)
     if not base:
         return 0, [(d, _empty_b(f"{base.status.value} ({base.stage})")) for d in discs]
     op = base.object_pose
-    rows = []
-    for d in discs:
-        nodes, path, times, programs, clar = [], [], [], [], []
-        for t in range(cfg.trials):
-            step(f"{scenario.name}: RCG, discretization {d}, trial {t + 1}/{cfg.trials}")
-            rc = plan_robot_contacts(scenario, op.path, op.motions, surface_discretization=d)
-            nodes.append(rc.counts.nodes)
-            path.append(rc.counts.path_nodes)
-            times.append(rc.time_s)
-            programs.append(rc.counts.programs_solved)
-            clar.append(rc.counts.clarabel_time_s)
-        step(f"{scenario.name}: whole plan, {poses} poses per state, discretization {d}")
-        res = plan(
-            scenario,
-            seed=cfg.seed,
-            poses_per_state=poses,
-            surface_discretization=d,
-            contact_path=cpath,
-        )
-        solver_time = _mean(times)
-        n_prog = _mean(programs) or 0
-        rows.append(
-            (
-                d,
-                {
-                    "nodes": _mean(nodes),
-                    "path": _mean(path),
-                    "time": solver_time,
-                    "programs": n_prog,
-                    "per_program": 1e6 * solver_time / n_prog if n_prog else None,
-                    "clarabel_per_program": 1e6 * _mean(clar) / n_prog if n_prog else None,
-                    "check": validity(scenario, res),
-                },
-            )
-        )
-    return len(op.path), rows
+    cells = [(scenario, cpath, op.path, op.motions, poses, d, cfg.trials, cfg.seed) for d in discs]
+    rows = run_cells(
+        cfg.executor,
+        cell_b,
+        cells,
+        step,
+        lambda c: f"{scenario.name}: RCG, discretization {c[5]}, {cfg.trials} trial(s), whole plan",
+    )
+    return len(op.path), list(zip(discs, rows, strict=True))
 
 
 def _empty_b(check: str) -> dict:
@@ -128,40 +154,46 @@ def _empty_b(check: str) -> dict:
     }
 
 
-def table_2(scenario, cpath, poses_grid, discs, cfg, step) -> dict[tuple[int, int], dict]:  # noqa: ANN001
+def cell_2(cell: tuple) -> dict:
+    """One cell of Table II: the hierarchical and the combined planner on the same path."""
     from hierplan.planners import plan
 
-    cells = {}
-    for k in poses_grid:
-        for d in discs:
-            step(f"{scenario.name}: Table II hierarchical, {k} poses, discretization {d}")
-            h = plan(
-                scenario,
-                seed=cfg.seed,
-                poses_per_state=k,
-                surface_discretization=d,
-                contact_path=cpath,
-            )
-            hs = h.stats
-            step(f"{scenario.name}: Table II combined, {k} poses, discretization {d}")
-            c = plan(
-                scenario,
-                planner="combined",
-                seed=cfg.seed,
-                poses_per_state=k,
-                surface_discretization=d,
-                time_limit_s=cfg.combined_cap_s,
-                contact_path=cpath,
-            )
-            cs = c.stats.extra["combined"]
-            cells[(k, d)] = {
-                "hier_nodes": hs.object_pose.nodes + hs.robot_contact.nodes if h else None,
-                "hier_time": hs.object_pose.time_s + hs.robot_contact.time_s if h else None,
-                "comb_nodes": cs["nodes"] if c else None,
-                "comb_time": cs["time_s"] if c else None,
-                "check": f"{validity(scenario, h)}, {validity(scenario, c)}",
-            }
-    return cells
+    scenario, cpath, k, d, seed, cap_s = cell
+    h = plan(scenario, seed=seed, poses_per_state=k, surface_discretization=d, contact_path=cpath)
+    hs = h.stats
+    c = plan(
+        scenario,
+        planner="combined",
+        seed=seed,
+        poses_per_state=k,
+        surface_discretization=d,
+        time_limit_s=cap_s,
+        contact_path=cpath,
+    )
+    cs = c.stats.extra["combined"]
+    return {
+        "hier_nodes": hs.object_pose.nodes + hs.robot_contact.nodes if h else None,
+        "hier_time": hs.object_pose.time_s + hs.robot_contact.time_s if h else None,
+        "comb_nodes": cs["nodes"] if c else None,
+        "comb_time": cs["time_s"] if c else None,
+        "check": f"{validity(scenario, h)}, {validity(scenario, c)}",
+    }
+
+
+def table_2(scenario, cpath, poses_grid, discs, cfg, step) -> dict[tuple[int, int], dict]:  # noqa: ANN001
+    keys = [(k, d) for k in poses_grid for d in discs]
+    cells = [(scenario, cpath, k, d, cfg.seed, cfg.combined_cap_s) for k, d in keys]
+    rows = run_cells(
+        cfg.executor,
+        cell_2,
+        cells,
+        step,
+        lambda c: (
+            f"{scenario.name}: Table II, {c[2]} poses, discretization {c[3]}, "
+            "hierarchical and combined"
+        ),
+    )
+    return dict(zip(keys, rows, strict=True))
 
 
 def speed_targets(cells, measured, shelf, shelf_path, step) -> list[list[Any]]:  # noqa: ANN001

@@ -131,3 +131,23 @@ def test_the_command_refuses_a_bad_config_and_writes_nothing(tmp_path, capsys):
     assert not out.exists()
     assert main(["sweep", str(tmp_path / "none.yaml"), "--out", str(out), "--serial"]) == 2
     assert "none.yaml: no such file" in capsys.readouterr().err
+
+
+def test_docs_describe_every_key_parameter_and_column():
+    import re
+
+    from hierplan.sweep import config as sweep_config
+    from hierplan.sweep.points import row_columns
+
+    doc = (REPO / "docs" / "sweeps.md").read_text()
+    first = {
+        name
+        for cells in re.findall(r"^\| ([^|]+) \|", doc, re.M)
+        for name in re.findall(r"`([a-z_]+)`", cells)
+    }
+    for key in sweep_config._TOP_KEYS:
+        assert key in first, key
+    for name in PARAMETERS:
+        assert f"| `{name}` |" in doc, name
+    for name, _ in row_columns():
+        assert name in first, name

@@ -93,3 +93,15 @@ def test_a_sweep_through_scheduler_gives_the_serial_rows(cluster, tmp_path, caps
     rows = ResultStore(out).rows()
     assert comparable(rows) == serial
     assert all(int(r["worker"].rsplit(":", 1)[1]) != os.getpid() for r in rows)
+
+
+def test_a_scheduler_that_cannot_be_reached_is_bad_input(tmp_path, capsys, monkeypatch):
+    from hierplan.sweep import engine
+
+    monkeypatch.setattr(engine, "CONNECT_TIMEOUT_S", 1.0)
+    config = write_config(tmp_path / "push.yaml", seeds=(0,), discretizations=(6,))
+    out = tmp_path / "out"
+    address = f"tcp://127.0.0.1:{free_port()}"
+    assert main(["sweep", str(config), "--out", str(out), "--scheduler", address]) == 2
+    assert f"--scheduler: cannot reach the scheduler at {address}" in capsys.readouterr().err
+    assert not out.exists()

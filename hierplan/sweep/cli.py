@@ -76,7 +76,8 @@ def add_executor_arguments(p: argparse.ArgumentParser) -> None:
 
 def _open_store(out: Path, ids: list[str], fresh: bool):  # noqa: ANN202
     """The store of ``out`` for a run of the points ``ids``, or ``None`` after printing why it
-    cannot be used (it holds rows of other points)."""
+    cannot be used (it holds rows of other points). Nothing is written yet; with ``fresh`` the
+    caller clears it once the run can start."""
     from hierplan.sweep.store import ResultStore
 
     if out.exists() and not out.is_dir():
@@ -84,7 +85,6 @@ def _open_store(out: Path, ids: list[str], fresh: bool):  # noqa: ANN202
         return None
     store = ResultStore(out)
     if fresh:
-        store.clear()
         return store
     manifest = store.manifest() or {}
     stored = set(manifest.get("points", [])) | store.done_ids()
@@ -99,9 +99,14 @@ def _open_store(out: Path, ids: list[str], fresh: bool):  # noqa: ANN202
 
 
 def _executor(args: argparse.Namespace):  # noqa: ANN202
-    from hierplan.sweep.engine import make_executor
+    """The executor of the options, or ``None`` after printing why there is none."""
+    from hierplan.sweep.engine import ClusterUnavailableError, make_executor
 
-    ex = make_executor(args.serial, args.scheduler, args.workers)
+    try:
+        ex = make_executor(args.serial, args.scheduler, args.workers)
+    except ClusterUnavailableError as exc:
+        _err(f"--scheduler: {exc}")
+        return None
     print(f"running on: {ex.describe()}", file=sys.stderr)
     return ex
 
@@ -145,6 +150,11 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     store = _open_store(args.out, ids, args.fresh)
     if store is None:
         return EXIT_BAD_INPUT
+    executor = _executor(args)
+    if executor is None:
+        return EXIT_BAD_INPUT
+    if args.fresh:
+        store.clear()
     store.write_manifest(
         {
             "format": MANIFEST_FORMAT,
@@ -157,7 +167,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         }
     )
     progress = None if args.quiet else SweepProgress(sys.stderr)
-    with _executor(args) as ex:
+    with executor as ex:
         summary = run_sweep(points, store, ex, progress, args.max_points)
     print(_summary_line(summary, args.out))
     return EXIT_OK if summary.complete else EXIT_FAILURE
@@ -244,6 +254,11 @@ def run_robustness_command(args: argparse.Namespace) -> int:
     store = _open_store(out, ids, args.fresh)
     if store is None:
         return EXIT_BAD_INPUT
+    executor = _executor(args)
+    if executor is None:
+        return EXIT_BAD_INPUT
+    if args.fresh:
+        store.clear()
     write_plan(out / "plan.json", plan)
     store.write_manifest(
         {
@@ -256,7 +271,7 @@ def run_robustness_command(args: argparse.Namespace) -> int:
         }
     )
     progress = None if args.quiet else SweepProgress(sys.stderr)
-    with _executor(args) as ex:
+    with executor as ex:
         summary = run_sweep(points, store, ex, progress)
     rows = sorted(store.rows(ids), key=lambda r: r["perturbation"])
     report = robustness_report(rows, plan, scenario.name, ranges)

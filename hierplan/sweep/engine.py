@@ -31,6 +31,12 @@ from hierplan.sweep.store import ResultStore
 
 WORKER_WAIT_S = 60.0
 """How long :class:`DaskExecutor` waits for a worker of an existing cluster."""
+CONNECT_TIMEOUT_S = 15.0
+"""How long :class:`DaskExecutor` tries to reach an existing scheduler."""
+
+
+class ClusterUnavailableError(RuntimeError):
+    """The scheduler cannot be reached, or no worker joins it in time."""
 
 
 @dataclass(frozen=True)
@@ -109,8 +115,19 @@ class DaskExecutor(Executor):
         else:
             if quiet:
                 logging.getLogger("distributed").setLevel(level)
-            self.client = Client(scheduler, timeout="30s")
-            self.client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+            try:
+                self.client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise ClusterUnavailableError(
+                    f"cannot reach the scheduler at {scheduler}: {exc}"
+                ) from None
+            try:
+                self.client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+            except TimeoutError:
+                self.client.close()
+                raise ClusterUnavailableError(
+                    f"no worker joined the scheduler at {scheduler} within {WORKER_WAIT_S:g} s"
+                ) from None
         self.address = self.client.scheduler.address
         self.workers = len(self.client.scheduler_info(n_workers=-1)["workers"])
 

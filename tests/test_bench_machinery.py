@@ -44,3 +44,24 @@ def test_the_family_benchmark_runs_its_tasks_as_sweep_points(tmp_path, capsys):
     assert "each planned at the scenario defaults one after another" in section
     assert "<!-- family:begin -->" in out.read_text()
     assert "[  1/1] ok   slide-000" in capsys.readouterr().err
+
+
+def test_every_table_runs_its_cells_serially_by_default():
+    from pathlib import Path
+
+    from hierplan.bench.config import BenchConfig
+    from hierplan.bench.tables import table_2, table_a, table_b
+
+    push = hierplan.load_scenario(PUSH)
+    contact_path = hierplan.plan(push).contact_path
+    cfg = BenchConfig(models=Path("models"), combined_cap_s=20.0)
+    steps: list[str] = []
+    ((k, a),) = table_a(push, contact_path, (2,), 1, cfg, steps.append)
+    n_poses, ((d, b),) = table_b(push, contact_path, 2, (6,), cfg, steps.append)
+    cells = table_2(push, contact_path, (2,), (6,), cfg, steps.append)
+    assert (k, d, n_poses) == (2, 6, 2)
+    assert a["check"] == b["check"] == "valid" and a["found"] == "1/1"
+    assert b["programs"] > 0 and b["nodes"] > 0
+    assert cells[(2, 6)]["check"] == "valid, valid"
+    assert cells[(2, 6)]["comb_nodes"] > 0 and cells[(2, 6)]["hier_nodes"] > 0
+    assert len(steps) == 4

@@ -40,8 +40,11 @@ def test_a_plan_executed_in_perturbed_worlds(tmp_path, capsys):
     assert "2 points: 0 run now" in capsys.readouterr().out
 
 
-def _row(k, success, done, reason, **kw):
+def _row(k, success, done, reason, first=None, missing=None, **kw):
     return {
+        "exec_first_timeout": first,
+        "exec_missing_state": missing,
+        "exec_timeouts": 0 if first is None else 1,
         "status": "success",
         "stage": None,
         "perturbation": k,
@@ -64,19 +67,28 @@ def test_the_report_groups_failures_by_step_and_reason():
     plan = hierplan.plan(hierplan.load_scenario(PUSH)).to_plan_file()
     assert len(plan.steps) == 4
     kinds = [s.kind for s in plan.steps]
+    transfer = kinds.index("transfer")
     rows = [
         _row(0, True, 3, ""),
         _row(1, False, 1, "final pose is 51.0 mm and 0.00 deg from the goal", mu=0.7),
         _row(2, False, 1, "final pose is 48.2 mm and 0.00 deg from the goal", mu=0.75),
-        _row(3, False, 3, "final pose is 12.0 mm and 0.00 deg from the goal"),
+        _row(3, False, 3, "final pose is 12.0 mm from the goal", transfer, "{(table, e0, e2)}"),
+        _row(4, False, 3, "final pose is 13.0 mm from the goal"),
     ]
-    text = robustness_report(rows, plan, "tumble", PerturbationRanges())
-    assert "**Goal reached: 1/4** (25%)" in text
+    text = robustness_report(rows, plan, "push", PerturbationRanges())
+    assert "**Goal reached: 1/5** (20%)" in text
+    table = "{(table, e0, e2)}"
     assert (
-        f"| step 2 of 3 ({kinds[2]}) | 2 | final pose is # mm and # deg from the goal |" in text
+        f"| stopped in step 2 of 3 ({kinds[2]} to {table}) | - | 2 | "
+        "final pose is # mm and # deg from the goal |" in text
     )
-    assert "| all 3 steps done (final pose) | 1 |" in text
-    assert "| failed | 3 | 1.00 | 1.00 | 0.75 |" in text
+    assert (
+        f"| step {transfer} of 3 (transfer to {table}) timed out first | {table} | 1 | "
+        "final pose is # mm from the goal |" in text
+    )
+    assert "| all 3 steps on time | - | 1 |" in text
+    assert "1 of 5 executions had such a transfer" in text
+    assert "| failed | 4 | 1.00 | 1.00 | 0.75 |" in text
     assert "| reached the goal | 1 | 1.00 | 1.00 | 1.00 |" in text
 
 

@@ -9,7 +9,11 @@ the nominal scenario has no plan; 2 for a malformed config or bad arguments, wri
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -111,6 +115,24 @@ def _executor(args: argparse.Namespace):  # noqa: ANN202
     return ex
 
 
+@contextlib.contextmanager
+def _stopped_by_sigterm() -> Iterator[None]:
+    """SIGTERM stops the run as Ctrl-C does: the cluster is shut down and the table of the
+    rows finished so far written (outside the main thread, nothing changes)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
 def _summary_line(summary: Any, out: Path) -> str:
     left = summary.points - summary.stored_before - summary.ran
     return (
@@ -167,7 +189,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         }
     )
     progress = None if args.quiet else SweepProgress(sys.stderr)
-    with executor as ex:
+    with _stopped_by_sigterm(), executor as ex:
         summary = run_sweep(points, store, ex, progress, args.max_points)
     print(_summary_line(summary, args.out))
     return EXIT_OK if summary.complete else EXIT_FAILURE
@@ -271,7 +293,7 @@ def run_robustness_command(args: argparse.Namespace) -> int:
         }
     )
     progress = None if args.quiet else SweepProgress(sys.stderr)
-    with executor as ex:
+    with _stopped_by_sigterm(), executor as ex:
         summary = run_sweep(points, store, ex, progress)
     rows = sorted(store.rows(ids), key=lambda r: r["perturbation"])
     report = robustness_report(rows, plan, scenario.name, ranges)

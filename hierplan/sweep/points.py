@@ -239,7 +239,9 @@ _OUTCOME_COLUMNS: list[tuple[str, str]] = [
     ("exec_steps_completed", "int"),
     ("exec_num_steps", "int"),
     ("exec_timeouts", "int"),
+    ("exec_first_timeout", "int"),
     ("states_followed", "bool"),
+    ("exec_missing_state", "str"),
     ("max_penetration_m", "float"),
     ("peak_finger_force_n", "float"),
     ("simulated_s", "float"),
@@ -420,6 +422,7 @@ def _plan(point: Point, scenario: Scenario, given: dict[str, Any], row: dict[str
 
 def _simulate(point: Point, scenario: Scenario, plan_file, given, row) -> None:  # noqa: ANN001
     import hierplan
+    from hierplan.contacts import state_to_str
 
     options = {k: v for k, v in given.items() if PARAMETERS[k].applies_to == "simulate"}
     if point.perturbation is not None:
@@ -447,7 +450,9 @@ def _simulate(point: Point, scenario: Scenario, plan_file, given, row) -> None: 
         exec_steps_completed=res.steps_completed,
         exec_num_steps=res.num_steps,
         exec_timeouts=len(res.timeouts),
+        exec_first_timeout=min(res.timeouts) if res.timeouts else None,
         states_followed=res.states_followed,
+        exec_missing_state=None if res.missing_state is None else state_to_str(res.missing_state),
         max_penetration_m=res.max_penetration,
         peak_finger_force_n=max(res.peak_finger_forces, default=0.0),
         simulated_s=res.sim_time,

@@ -9,7 +9,8 @@ cluster, a Parquet row in ``DIR``, done once (a second run with the same ``DIR``
 executions missing).
 
 The report gives the success rate, the final errors, where the failures happen (the step the
-controller had reached, its kind, and the execution's reason with its numbers as ``#``), and
+controller stopped in, or the first transfer that ended by timeout; the first planned contact
+state never observed; the execution's reason with its numbers as ``#``), and
 the perturbations of the failed executions beside those of the successful ones; the figure
 (``DIR/robustness.png``) plots every execution's final position and angle error, successes
 and failures marked, with the success tolerance.
@@ -75,15 +76,31 @@ def robustness_points(
     ]
 
 
-def _step_reached(row: dict[str, Any], kinds: Sequence[str]) -> str:
+def _state_text(plan: Plan, step: int) -> str:
+    """The planned contact state a plan step ends in, as ``{(table, e0, e2), ...}``."""
+    if not 0 <= step < len(plan.steps):
+        return "?"
+    state = plan.contact_states[plan.steps[step].contact_state]
+    if not state:
+        return "free"
+    return "{" + ", ".join(f"({c.obstacle}, {c.object}, {c.fixed})" for c in state) + "}"
+
+
+def where_it_failed(row: dict[str, Any], plan: Plan) -> str:
+    """Where an execution went wrong: the step the controller stopped in when it did not
+    finish, else the first transfer that ended by timeout (the object did not reach the step's
+    pose in time), else that every step ended on time."""
     done, total = row.get("exec_steps_completed"), row.get("exec_num_steps")
     if done is None or total is None:
         return "-"
-    if done >= total:
-        return f"all {total} steps done (final pose)"
-    k = done + 1
-    kind = kinds[k] if k < len(kinds) else "?"
-    return f"step {k} of {total} ({kind})"
+    if done < total:
+        k = done + 1
+        kind = plan.steps[k].kind if k < len(plan.steps) else "?"
+        return f"stopped in step {k} of {total} ({kind} to {_state_text(plan, k)})"
+    first = row.get("exec_first_timeout")
+    if first is not None:
+        return f"step {first} of {total} (transfer to {_state_text(plan, first)}) timed out first"
+    return f"all {total} steps on time"
 
 
 def _medians(rows: list[dict[str, Any]]) -> list[Any]:
@@ -143,18 +160,27 @@ def robustness_report(
     if executed:
         parts.append("### Final errors\n\n" + error_table(executed))
     if bad or errors:
-        kinds = [s.kind for s in plan.steps]
-        groups: dict[tuple[str, str], int] = {}
+        groups: dict[tuple[str, str, str], int] = {}
         for r in bad:
-            key = (_step_reached(r, kinds), normalise_reason(r.get("exec_reason"), 140))
+            key = (
+                where_it_failed(r, plan),
+                r.get("exec_missing_state") or "-",
+                normalise_reason(r.get("exec_reason"), 110),
+            )
             groups[key] = groups.get(key, 0) + 1
         for r in errors:
-            key = (f"error in {r.get('stage')}", normalise_reason(r.get("error"), 140))
+            key = (f"error in {r.get('stage')}", "-", normalise_reason(r.get("error"), 110))
             groups[key] = groups.get(key, 0) + 1
-        table = [[a, n, b] for (a, b), n in sorted(groups.items(), key=lambda kv: -kv[1])]
+        table = [[*k[:2], n, k[2]] for k, n in sorted(groups.items(), key=lambda kv: -kv[1])]
+        timeouts = [r["exec_timeouts"] for r in rows if r.get("exec_timeouts") is not None]
         parts.append(
             "### Where the failures happen\n\n"
-            + markdown_table(["step reached", "executions", "reason"], table)
+            "The step the controller stopped in, or else the first transfer that ended by "
+            "timeout (the object was not at the step's pose in time; the controller then goes "
+            f"on from where it is: {sum(t > 0 for t in timeouts)} of {len(timeouts)} executions "
+            "had such a transfer), the first planned contact state never observed, and the "
+            "reason.\n\n"
+            + markdown_table(["where", "planned state missed", "executions", "reason"], table)
         )
         parts.append(
             "### Perturbations of the failures and of the successes (medians)\n\n"
@@ -206,7 +232,12 @@ def robustness_figure(rows: list[dict[str, Any]], path: Path, title: str, dpi: i
     ax.axvline(1000.0 * DEFAULT_POSITION_TOLERANCE, color="grey", ls="--", lw=1)
     ax.axhline(math.degrees(DEFAULT_ANGLE_TOLERANCE), color="grey", ls="--", lw=1)
     ax.set_xscale("symlog", linthresh=1.0)
-    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_yscale("symlog", linthresh=0.1)
+    done = [r for r in rows if r.get("position_error_m") is not None]
+    pos = max((1000.0 * r["position_error_m"] for r in done), default=0.0)
+    ang = max((math.degrees(r["angle_error_rad"]) for r in done), default=0.0)
+    ax.set_xlim(-0.05, max(30.0, 3.0 * pos))
+    ax.set_ylim(-0.005, max(15.0, 3.0 * ang))
     ax.set_xlabel("final position error (mm)")
     ax.set_ylabel("final angle error (deg)")
     ax.set_title(title)

@@ -70,7 +70,7 @@ def test_folders_families_and_perturbations_expand():
     assert [p.perturbation for p in points[:3]] == [10, 11, 12]
     assert points[0].ranges.friction == 0.1 and points[0].ranges.mass == 0.2
     assert not points[0].check and points[0].simulate
-    assert cfg.swept == ["scenario", "perturbation"]
+    assert cfg.swept == ["scenario", "kind", "perturbation"]
 
 
 def test_every_problem_is_reported_at_once():

@@ -123,6 +123,8 @@ class SweepConfig:
         out = []
         if len(self.scenarios) > 1:
             out.append("scenario")
+        if len({s.kind for s in self.scenarios}) > 1:
+            out.append("kind")
         if len(self.seeds) > 1:
             out.append("seed")
         out += [n for n, v in self.grid if len(v) > 1]

@@ -108,7 +108,7 @@ class DaskExecutor(Executor):
                 n_workers=n,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=None,
+                dashboard_address=":0",  # no fixed port (the dashboard needs bokeh)
                 silence_logs=level,
             )
             self.client = Client(self.cluster)

@@ -51,9 +51,15 @@ def cell(x: Any) -> str:
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    """A Markdown table, first column left-aligned, the others right-aligned."""
+    """A Markdown table: the first column and columns of text left-aligned, the others (numbers,
+    rates) right-aligned."""
+
+    def text(x: Any) -> bool:
+        return isinstance(x, str) and not re.match(r"^(\d+/\d+ \(\d+%\)|-)$", x)
+
+    left = [i == 0 or any(text(r[i]) for r in rows) for i in range(len(header))]
     lines = ["| " + " | ".join(header) + " |"]
-    lines.append("|" + "|".join("---:" if i else "---" for i in range(len(header))) + "|")
+    lines.append("|" + "|".join("---" if a else "---:" for a in left) + "|")
     lines += ["| " + " | ".join(cell(x) for x in r) + " |" for r in rows]
     return "\n".join(lines)
 

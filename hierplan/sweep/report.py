@@ -34,8 +34,8 @@ CANDIDATES = ("scenario", "kind", "seed", *PARAMETERS, "perturbation")
 def cell(x: Any) -> str:
     """A value as a table cell.
 
-    >>> [cell(v) for v in (None, 0.0123, 2.5, 150.0, 3, "a")]
-    ['-', '0.012', '2.50', '150', '3', 'a']
+    >>> [cell(v) for v in (None, 0.0042, 0.0123, 2.5, 150.0, 3, "a")]
+    ['-', '0.004', '0.01', '2.50', '150', '3', 'a']
     """
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "-"

@@ -88,8 +88,9 @@ def test_the_report_groups_failures_by_step_and_reason():
     )
     assert "| all 3 steps on time | - | 1 |" in text
     assert "1 of 5 executions had such a transfer" in text
-    assert "| failed | 4 | 1.00 | 1.00 | 0.75 |" in text
-    assert "| reached the goal | 1 | 1.00 | 1.00 | 1.00 |" in text
+    # frictions 0.7, 0.75 (lowest quarter of x0.7-1.3), 1.0 (third) for the rest
+    assert "| lowest obstacle friction (x0.70 to x1.30) | 0/2 | - | 1/3 | - |" in text
+    assert "| mass (x0.80 to x1.20) | - | - | 1/5 | - |" in text
 
 
 @pytest.mark.parametrize("bad", [["-n", "0"], ["-n", "2", "--seed", "-1"]])

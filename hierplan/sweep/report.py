@@ -81,12 +81,16 @@ def _rate(k: int, n: int) -> str:
 
 
 def normalise_reason(text: str | None, width: int = 100) -> str:
-    """A reason with its numbers replaced by ``#``, cut to ``width`` characters.
+    """A reason with its numbers replaced by ``#``, each of its parts (joined by ``; ``) cut
+    to its first sentence, the whole to ``width`` characters.
 
     >>> normalise_reason("final pose is 12.1 mm and 3.40 deg from the goal")
     'final pose is # mm and # deg from the goal'
+    >>> normalise_reason("stopped at t = 4.2 s: no convergence at 4.2. Try a smaller step.")
+    'stopped at t = # s: no convergence at #'
     """
     t = re.sub(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?", "#", text or "")
+    t = "; ".join(part.split(". ")[0] for part in t.split("; "))  # first sentences
     return t if len(t) <= width else t[: width - 3] + "..."
 
 

@@ -10,8 +10,8 @@ executions missing).
 
 The report gives the success rate, the final errors, where the failures happen (the step the
 controller stopped in, or the first transfer that ended by timeout; the first planned contact
-state never observed; the execution's reason with its numbers as ``#``), and
-the perturbations of the failed executions beside those of the successful ones; the figure
+state never observed; the execution's reason with its numbers as ``#``), and the success rate
+per quarter of each perturbation factor's range; the figure
 (``DIR/robustness.png``) plots every execution's final position and angle error, successes
 and failures marked, with the success tolerance.
 """
@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from hierplan.sweep.points import Point
-from hierplan.sweep.report import error_table, markdown_table, normalise_reason, quantile
+from hierplan.sweep.report import error_table, markdown_table, normalise_reason
 
 if TYPE_CHECKING:
     from hierplan.execution.perturb import PerturbationRanges
@@ -103,32 +103,39 @@ def where_it_failed(row: dict[str, Any], plan: Plan) -> str:
     return f"all {total} steps on time"
 
 
-def _medians(rows: list[dict[str, Any]]) -> list[Any]:
-    def med(key: str, scale: float = 1.0) -> float | None:
-        values = [scale * r[key] for r in rows if r.get(key) is not None]
-        return quantile(values, 0.5)
+def _factors(row: dict[str, Any]) -> dict[str, float | None]:
+    lowest = (
+        min(json.loads(row["friction_scales"]).values()) if row.get("friction_scales") else None
+    )
+    return {
+        "finger friction": row.get("robot_friction_scale"),
+        "lowest obstacle friction": lowest,
+        "mass": row.get("mass_scale"),
+    }
 
-    def lowest_friction(r: dict[str, Any]) -> float | None:
-        return min(json.loads(r["friction_scales"]).values()) if r.get("friction_scales") else None
 
-    lows = [lowest_friction(r) for r in rows]
-    return [
-        len(rows),
-        med("mass_scale"),
-        med("robot_friction_scale"),
-        quantile([v for v in lows if v is not None], 0.5),
-        quantile(
-            [1000.0 * abs(r["start_dx_m"]) for r in rows if r.get("start_dx_m") is not None], 0.5
-        ),
-        quantile(
-            [
-                math.degrees(abs(r["start_dtheta_rad"]))
-                for r in rows
-                if r.get("start_dtheta_rad") is not None
-            ],
-            0.5,
-        ),
-    ]
+def by_perturbation(rows: list[dict[str, Any]], ranges: PerturbationRanges) -> str:
+    """Goal reached per quarter of each perturbation factor's range (lowest quarter first)."""
+    table = []
+    for name, r in (
+        ("finger friction", ranges.friction),
+        ("lowest obstacle friction", ranges.friction),
+        ("mass", ranges.mass),
+    ):
+        edges = [1.0 - r + k * r / 2.0 for k in range(5)]
+        cells = []
+        for k in range(4):
+            sel = [
+                x
+                for x in rows
+                if x.get("exec_success") is not None
+                and (v := _factors(x)[name]) is not None
+                and (edges[k] <= v < edges[k + 1] or (k == 3 and v == edges[4]))
+            ]
+            ok = sum(bool(x["exec_success"]) for x in sel)
+            cells.append("-" if not sel else f"{ok}/{len(sel)}")
+        table.append([f"{name} (x{edges[0]:.2f} to x{edges[4]:.2f})", *cells])
+    return markdown_table(["factor", "lowest quarter", "second", "third", "highest quarter"], table)
 
 
 def robustness_report(
@@ -158,7 +165,10 @@ def robustness_report(
     parts = ["\n".join(head)]
     executed = [r for r in rows if r.get("exec_success") is not None]
     if executed:
-        parts.append("### Final errors\n\n" + error_table(executed))
+        text = "### Final errors\n\nAll executions:\n\n" + error_table(executed)
+        if ok:
+            text += "\n\nThose that reached the goal:\n\n" + error_table(ok)
+        parts.append(text)
     if bad or errors:
         groups: dict[tuple[str, str, str], int] = {}
         for r in bad:
@@ -182,20 +192,10 @@ def robustness_report(
             "reason.\n\n"
             + markdown_table(["where", "planned state missed", "executions", "reason"], table)
         )
+    if executed:
         parts.append(
-            "### Perturbations of the failures and of the successes (medians)\n\n"
-            + markdown_table(
-                [
-                    "executions",
-                    "count",
-                    "mass scale",
-                    "finger friction scale",
-                    "lowest obstacle friction scale",
-                    "start offset in x (mm, abs)",
-                    "start offset in theta (deg, abs)",
-                ],
-                [["failed", *_medians(bad)], ["reached the goal", *_medians(ok)]],
-            )
+            "### Goal reached by perturbation\n\nExecutions that reached the goal of those whose "
+            "factor fell in each quarter of its range.\n\n" + by_perturbation(executed, ranges)
         )
     return "\n\n".join(parts) + "\n"
 

@@ -40,10 +40,12 @@ def test_a_box_in_the_air_is_graspable_with_friction_and_force_enough():
     assert not graspable(_scenario(mu=0.1, max_force=3.5))(lifted)
     # on the table the bottom face is blocked, but two side points remain
     assert graspable(_scenario())(np.array([0.0, 0.04, 0.0]))
-    # with three fingers, sets of three are tried too (one may push from below); with 3 N and
-    # mu = 0.1 not even three hold the 3.9 N box (3 N + 2 * 0.1 * 3 N < 3.9 N)
+    # with three fingers, sets of three are tried too: two under the box and one on top hold
+    # it with mu = 0.1 and 3 N, where two cannot; three fingers of 1 N cannot lift 3.9 N
     assert graspable(_scenario(fingers=3))(lifted)
-    assert not graspable(_scenario(fingers=3, mu=0.1, max_force=3.0))(lifted)
+    assert graspable(_scenario(fingers=3, mu=0.1, max_force=3.0))(lifted)
+    assert not graspable(_scenario(fingers=2, mu=0.1, max_force=3.0))(lifted)
+    assert not graspable(_scenario(fingers=3, mu=0.1, max_force=1.0))(lifted)
 
 
 def test_poses_of_the_contact_path_stay_in_their_pieces():

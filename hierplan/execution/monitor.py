@@ -9,8 +9,8 @@ replanning to decide when the world has departed from the plan.
 * :func:`plan_deviation`: how far a pose lies from the motion of a plan step (the planned
   poses along it, sampled), in distance and in angle.
 * :class:`LostObjectWatch`: the run is lost when the object leaves the scene's box, falls below
-  every obstacle, or stays off the plan (deviation beyond a distance or an angle) for longer than
-  a set time.
+  every obstacle, or stays off the plan (deviation beyond a distance or an angle from the motion
+  of the current step and of every later one) for longer than a set time.
 """
 
 from __future__ import annotations
@@ -115,7 +115,11 @@ class LostObjectWatch:
         b = self.box
         if not (b[0] <= x <= b[2] and b[1] <= y <= b[3]):
             return f"the object left the scene's bounds at ({x:.3f}, {y:.3f}) m, t = {t:.2f} s"
-        dist, ang = plan_deviation(plan, k, X_WO)
+        # Off the plan: away from the motion of the step being executed and of every later one
+        # (an object that runs ahead of the plan, as a roll falling onto its next face, is not
+        # lost).
+        dev = [plan_deviation(plan, j, X_WO) for j in range(max(k, 0), len(plan.steps))]
+        dist, ang = min(dev, key=lambda da: da[0] + 0.1 * da[1]) if dev else (0.0, 0.0)
         if dist <= self.off_distance and ang <= self.off_angle:
             self._off_since = None
             return ""

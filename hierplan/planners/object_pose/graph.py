@@ -176,6 +176,7 @@ class OPGBuilder:
         self.tol = scenario.planner.contact_tolerance
         self.G = nx.DiGraph()
         self.layers: list[list[int]] = [[] for _ in path]
+        self._layer_poses: list[np.ndarray] = [np.zeros((0, 3)) for _ in path]
         self.nodes: list[_NodeData] = []
         self.counts = OPGCounts()
         self.blocked: int | None = None
@@ -187,9 +188,19 @@ class OPGBuilder:
 
     def add_node(self, X: Pose, layer: int, kind: str, **extra: Any) -> tuple[int, bool]:
         X = np.array([X[0], X[1], float(wrap_angle(X[2]))])
-        for n in self.layers[layer]:
-            if _pose_distance(self.nodes[n].X, X, self.radius) <= DUPLICATE_TOL:
-                return n, False
+        ids = self.layers[layer]
+        if ids:
+            # _pose_distance to every node of the layer at once (the same float operations,
+            # element by element); the first one within DUPLICATE_TOL is the duplicate.
+            P = self._layer_poses[layer]
+            if len(P) != len(ids):
+                P = self._layer_poses[layer] = np.array([self.nodes[n].X for n in ids])
+            d = np.hypot(X[0] - P[:, 0], X[1] - P[:, 1]) + self.radius * np.abs(
+                wrap_angle(X[2] - P[:, 2])
+            )
+            hit = np.flatnonzero(d <= DUPLICATE_TOL)
+            if len(hit):
+                return ids[int(hit[0])], False
         nid = len(self.nodes)
         self.nodes.append(_NodeData(X, layer, kind, **extra))
         self.layers[layer].append(nid)

@@ -100,7 +100,9 @@ class ExecutionResult:
         max_force: the robot's force limit (N).
         force_window: averaging window of ``peak_finger_forces`` (s).
         peak_drive_forces: largest magnitude of each finger's drive force (the plant's net
-            actuation of its two joints) (N).
+            actuation of its two joints) averaged over ``force_window`` (N): an impact on a
+            finger makes the plant's implicit PD answer for a step or two beyond the servo's
+            shaping (each joint within ``max_force``).
         time_at_limit: how long each finger's drive was saturated at ``max_force`` (s).
         lost: why the run ended early with the object lost (empty otherwise).
         replans: the replannings, in order (empty without replanning); the contact states,

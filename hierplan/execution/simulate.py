@@ -488,7 +488,15 @@ def _judge(
     impulsive = [float(np.max(raw[:, i])) for i in range(n)]
     drive = log.drive if len(log.drive) else np.zeros((1, n))
     u_max = h.servo.u_max if h.servo is not None else scenario.robot.max_force
-    drive_peaks = [float(np.max(drive[:, i])) for i in range(n)]
+    # Judged like the contact forces, over force_window: an impact on a finger makes the
+    # plant's implicit PD answer for a step or two beyond the servo's shaping (per joint
+    # within max_force); a drive sustained for force_window cannot exceed the servo's limit.
+    drive_peaks = [
+        float(np.max(np.convolve(drive[:, i], kernel, mode="valid")))
+        if len(drive) >= width
+        else float(np.max(drive[:, i]))
+        for i in range(n)
+    ]
     at_limit = [
         float(np.count_nonzero(drive[:, i] >= u_max * (1 - 1e-6)) * h.params.time_step)
         for i in range(n)

@@ -14,6 +14,7 @@ import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
+from hierplan.execution.outcome import Trajectory
 from hierplan.execution.plant import PlanarPlant
 
 
@@ -38,22 +39,15 @@ def add_loggers(
 
 
 @dataclass
-class SegmentLog:
+class SegmentLog(Trajectory):
     """The signals of one part of a run (one plan executed, or the object settling).
 
     Attributes:
-        t, X_WO, p_WF, step: as :class:`~hierplan.execution.outcome.Trajectory` (``step`` is
-            -1 while settling).
-        f_F, t_force: contact forces of the fingers and their times.
+        (those of :class:`~hierplan.execution.outcome.Trajectory`; ``step`` is -1 while
+        settling)
         drive: ``(m, n)`` drive force magnitudes of the fingers at ``t_force``.
     """
 
-    t: np.ndarray
-    X_WO: np.ndarray
-    p_WF: np.ndarray
-    step: np.ndarray
-    f_F: np.ndarray
-    t_force: np.ndarray
     drive: np.ndarray
 
     @classmethod

@@ -102,6 +102,20 @@ def _open_store(out: Path, ids: list[str], fresh: bool):  # noqa: ANN202
     return store
 
 
+def _prepare(out: Path, ids: list[str], args: argparse.Namespace):  # noqa: ANN202
+    """The store of ``out`` (cleared with ``--fresh``) and the executor of the options, or
+    ``None`` after printing why either cannot be had."""
+    store = _open_store(out, ids, args.fresh)
+    if store is None:
+        return None
+    executor = _executor(args)
+    if executor is None:
+        return None
+    if args.fresh:
+        store.clear()
+    return store, executor
+
+
 def _executor(args: argparse.Namespace):  # noqa: ANN202
     """The executor of the options, or ``None`` after printing why there is none."""
     from hierplan.sweep.engine import ClusterUnavailableError, make_executor
@@ -169,14 +183,10 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     cfg = read_config(args.config)
     points = cfg.points()
     ids = [p.id for p in points]
-    store = _open_store(args.out, ids, args.fresh)
-    if store is None:
+    prepared = _prepare(args.out, ids, args)
+    if prepared is None:
         return EXIT_BAD_INPUT
-    executor = _executor(args)
-    if executor is None:
-        return EXIT_BAD_INPUT
-    if args.fresh:
-        store.clear()
+    store, executor = prepared
     store.write_manifest(
         {
             "format": MANIFEST_FORMAT,
@@ -275,14 +285,10 @@ def run_robustness_command(args: argparse.Namespace) -> int:
     params: list[tuple[str, Any]] = [("replan", args.replan)] if args.replan else []
     points = robustness_points(scenario, text, plan, args.n, args.seed, ranges, params)
     ids = [p.id for p in points]
-    store = _open_store(out, ids, args.fresh)
-    if store is None:
+    prepared = _prepare(out, ids, args)
+    if prepared is None:
         return EXIT_BAD_INPUT
-    executor = _executor(args)
-    if executor is None:
-        return EXIT_BAD_INPUT
-    if args.fresh:
-        store.clear()
+    store, executor = prepared
     write_plan(out / "plan.json", plan)
     store.write_manifest(
         {

@@ -35,6 +35,21 @@ CONNECT_TIMEOUT_S = 15.0
 """How long :class:`DaskExecutor` tries to reach an existing scheduler."""
 
 
+QUIET_WORKERS: dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.gil.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+"""Dask settings of the local cluster's workers: no statistical profiler (it samples the task's
+stack every 10 ms), and the event loop's own chores (tick, system and memory monitors) once a
+second instead of every 20-500 ms. Each of these takes the GIL from the point being planned; the
+same plans took 10-35 % longer in a worker with Dask's defaults than in a plain process, and
+as long with these (``docs/sweeps.md``). The same keys, as ``DASK_...`` environment variables,
+quieten the workers of an existing cluster."""
+
+
 class ClusterUnavailableError(RuntimeError):
     """The scheduler cannot be reached, or no worker joins it in time."""
 
@@ -98,20 +113,28 @@ class DaskExecutor(Executor):
     def __init__(
         self, scheduler: str | None = None, workers: int | None = None, quiet: bool = True
     ) -> None:
+        import dask
         from distributed import Client, LocalCluster
 
         self.cluster = None
+        self._settings = None
         level = logging.ERROR if quiet else logging.WARNING
         if scheduler is None:
             n = workers or os.cpu_count() or 1
-            self.cluster = LocalCluster(
-                n_workers=n,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=":0",  # no fixed port (the dashboard needs bokeh)
-                silence_logs=level,
-            )
-            self.client = Client(self.cluster)
+            # Held while the cluster lives: a worker restarted after a crash is spawned later.
+            self._settings = dask.config.set(QUIET_WORKERS)
+            try:
+                self.cluster = LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",  # no fixed port (the dashboard needs bokeh)
+                    silence_logs=level,
+                )
+                self.client = Client(self.cluster)
+            except BaseException:
+                self._settings.__exit__(None, None, None)
+                raise
         else:
             if quiet:
                 logging.getLogger("distributed").setLevel(level)
@@ -161,6 +184,9 @@ class DaskExecutor(Executor):
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+        if self._settings is not None:
+            self._settings.__exit__(None, None, None)
+            self._settings = None
 
 
 def make_executor(

@@ -6,20 +6,37 @@ the worker aside)."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 
+import dask
 import pytest
 from conftest import REPO
 from sweep_helpers import comparable, write_config
 
 from hierplan.cli import main
 from hierplan.sweep.config import read_config
-from hierplan.sweep.engine import DaskExecutor, SerialExecutor, map_points, run_sweep
+from hierplan.sweep.engine import (
+    QUIET_WORKERS,
+    DaskExecutor,
+    SerialExecutor,
+    map_points,
+    run_sweep,
+)
 from hierplan.sweep.points import Point, row_columns, run_point
 from hierplan.sweep.store import ResultStore
+
+
+def _worker_settings(ex: DaskExecutor) -> list[dict]:
+    def read() -> dict:
+        return {key: dask.config.get(key) for key in QUIET_WORKERS}
+
+    return list(ex.client.run(read).values())
+
 
 BROKEN = Point(scenario="broken", source="broken.yaml", kind="", text="name: [\n")
 
@@ -55,6 +72,7 @@ def test_a_local_cluster_of_two_processes_gives_the_serial_rows(points, serial, 
     store = ResultStore(tmp_path / "out")
     with DaskExecutor(workers=2) as ex:
         assert ex.workers == 2
+        assert _worker_settings(ex) == [QUIET_WORKERS] * 2
         pids = set(ex.worker_pids().values())
         summary = run_sweep([*points, BROKEN], store, ex)
     assert summary.ran == len(points) + 1 and summary.errors == 1 and summary.complete
@@ -71,18 +89,34 @@ def test_a_worker_killed_in_the_middle_of_a_sweep_loses_no_row(points, serial, t
     with DaskExecutor(workers=2) as ex:
         pids = ex.worker_pids()
 
-        def kill_a_busy_worker(row):
-            if killed:
-                return
-            busy = sorted(w for w, keys in ex.client.processing().items() if keys)
-            if busy:
-                killed["pid"] = pids[busy[0]]
-                os.kill(killed["pid"], signal.SIGKILL)
+        def kill_a_busy_worker_once_points_run() -> None:
+            # polled, not from the rows: on a loaded machine the first row can reach this
+            # process after the last point has finished
+            t0 = time.monotonic()
+            while not stop.is_set():
+                busy = sorted(w for w, keys in ex.client.processing().items() if keys)
+                if busy and time.monotonic() - t0 > 0.5:
+                    killed["pid"] = pids[busy[0]]
+                    os.kill(killed["pid"], signal.SIGKILL)
+                    return
+                time.sleep(0.01)
 
-        summary = run_sweep(points, store, ex, on_row=kill_a_busy_worker)
-    assert killed, "no worker was running a point when the first row came"
-    assert summary.ran == len(points) and summary.errors == 0
+        stop = threading.Event()
+        killer = threading.Thread(target=kill_a_busy_worker_once_points_run)
+        killer.start()
+        try:
+            summary = run_sweep(points, store, ex)
+        finally:
+            stop.set()
+            killer.join()
+        # the worker started in place of the killed one is as quiet as the first ones
+        assert killed, "no worker was running a point"
+        ex.client.wait_for_workers(2, timeout=60)
+        assert killed["pid"] not in ex.worker_pids().values()
+        assert _worker_settings(ex) == [QUIET_WORKERS] * 2
+    assert dask.config.get("distributed.worker.profile.enabled")  # this process's settings kept
     rows = store.rows()
+    assert summary.ran == len(points) and summary.errors == 0, [r["error"] for r in rows]
     assert comparable(rows) == {k: v for k, v in serial.items() if k != BROKEN.id}
 
 
@@ -157,3 +191,10 @@ def test_a_directory_of_another_sweep_is_refused(config, tmp_path, capsys):
     assert main(["sweep", str(other), "--out", str(out), "--serial"]) == 2
     assert "holds rows of another sweep" in capsys.readouterr().err
     assert len(ResultStore(out).done_ids()) == 1
+
+
+def test_the_documented_settings_for_an_existing_clusters_workers_are_the_local_ones():
+    text = (REPO / "docs" / "sweeps.md").read_text()
+    env = dict(re.findall(r"(DASK_[A-Z_]+)=(\S+)", text))
+    given = dask.config.collect_env(env)
+    assert {key: dask.config.get(key, config=given) for key in QUIET_WORKERS} == QUIET_WORKERS

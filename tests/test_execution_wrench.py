@@ -27,6 +27,7 @@ EXACT = WrenchWeights(0.05, 10.0, 0.2, reference_weight=0.0, environment_weight=
 """No pull towards reference forces: the known answers below are exact."""
 REF = WrenchWeights(0.05, 10.0, 0.2, reference_weight=0.01, environment_weight=1e-8)
 """A pull towards the references that the (negligible) environment weight does not bias."""
+SUPPORT = WrenchWeights(0.05, 10.0, 0.2, reference_weight=0.01, support_fraction=0.3)
 
 
 def finger(name, p, n, mu=0.8, f_ref=(0.0, 0.0)):
@@ -68,9 +69,49 @@ def test_constraint_counts_follow_the_contacts():
     ]
     h = build_wrench_program(cs, np.array([0.0, 0.05]), 1.0, G, np.zeros(3), W)
     counts = {k: len(v) for k, v in h.bindings.items()}
-    assert counts == {"cost": 1, "friction": 3, "sliding": 2, "unilateral": 5, "finger_bound": 2}
+    assert counts == {
+        "cost": 1, "friction": 3, "sliding": 2, "unilateral": 5, "finger_bound": 2, "support": 0
+    }  # fmt: skip
     assert h.prog.num_vars() == 2 * len(cs)
     assert len(h.prog.GetAllConstraints()) == 3 + 2 + 5 + 2
+    # a support target adds its slack (one variable), its row and the slack's bound
+    hs = build_wrench_program(cs, np.array([0.0, 0.05]), 1.0, G, np.zeros(3), SUPPORT)
+    assert len(hs.bindings["support"]) == 2 and hs.prog.num_vars() == 2 * len(cs) + 1
+    assert len(hs.prog.GetAllConstraints()) == 3 + 2 + 5 + 2 + 2
+    # with fingers alone there is nothing to carry the weight: no target
+    fingers_only = build_wrench_program(cs[:2], np.array([0.0, 0.05]), 1.0, G, np.zeros(3), SUPPORT)
+    assert fingers_only.shortfall is None and fingers_only.bindings["support"] == []
+
+
+def test_the_support_target_leaves_the_weight_on_a_sliding_corner():
+    """A 1 kg box slid to the right on one corner, two fingers on its side faces whose planned
+    forces carry its whole weight by friction (the minimum-norm answer: no normal force under
+    the corner, so no friction to push against). Without a support target the QP keeps that
+    (a lighter box than the model would be lifted off the table); with 30 % the corner carries
+    about 30 % of the weight, the fingers push the more to overcome the corner's friction, and
+    the wrench stays within 1 % of the weight."""
+    mg = 1.0 * G
+    W_des = np.array([0.2, 0.0, 0.0])  # 0.2 m/s^2 to the right
+    p_WCm = np.array([0.0, 0.05])
+    cs = [
+        finger("left", [-0.05, 0.05], RIGHT, f_ref=(7.0, mg / 2)),
+        finger("right", [0.05, 0.05], -RIGHT, f_ref=(-6.8, mg / 2)),
+        ground("corner", [0.0, 0.0], role="sliding", slip=-1.0),  # slips along +x = -t
+    ]
+    weights = WrenchWeights(0.05, 10.0, 0.2, reference_weight=0.05)
+    for sigma in (0.0, 0.3):
+        w = WrenchWeights(**{**weights.__dict__, "support_fraction": sigma})
+        sol = solve_wrench_program(build_wrench_program(cs, p_WCm, 1.0, G, W_des, w))
+        assert sol.success
+        corner = sol.force("corner")
+        # the pull towards the planned forces costs a wrench error of at most 1 % of the weight
+        assert np.max(np.abs(net_wrench(cs, sol.f_W, p_WCm, 1.0) - W_des)) < 0.01 * mg
+        assert all(in_cone(c, f) for c, f in zip(cs, sol.f_W, strict=True))
+        if sigma == 0.0:
+            assert corner[1] < 0.02 * mg  # the fingers carry it
+        else:
+            assert 0.27 * mg < corner[1] <= 0.3 * mg + 1e-6
+            assert corner[0] == pytest.approx(-0.5 * corner[1], abs=1e-6)  # sliding friction
 
 
 def test_a_hand_made_point_satisfies_every_constraint_and_a_bad_one_does_not():

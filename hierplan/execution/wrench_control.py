@@ -107,6 +107,10 @@ class WrenchWeights:
         n_min: smallest normal force of a finger (N): it stays in touch.
         reference_weight: weight of the pull towards each finger's ``f_ref_W``.
         environment_weight: small weight on environment forces (a unique solution).
+        support_fraction: the environment contacts together should carry at least this
+            fraction of the weight ``m g`` in normal force (a soft target: the shortfall is a
+            cost); 0: no target.
+        support_weight: weight of the squared shortfall (per N^2).
     """
 
     torque_scale: float
@@ -114,6 +118,8 @@ class WrenchWeights:
     n_min: float
     reference_weight: float
     environment_weight: float = 1e-4
+    support_fraction: float = 0.0
+    support_weight: float = 0.5
 
     def __post_init__(self) -> None:
         if not self.torque_scale > 0:
@@ -122,6 +128,11 @@ class WrenchWeights:
             raise ValueError(f"need 0 <= n_min <= f_max, got {self.n_min!r}, {self.f_max!r}")
         if not (self.reference_weight >= 0 and self.environment_weight > 0):
             raise ValueError("reference_weight must be >= 0 and environment_weight > 0")
+        if not (0 <= self.support_fraction < 1 and self.support_weight >= 0):
+            raise ValueError(
+                "need 0 <= support_fraction < 1 and support_weight >= 0, got "
+                f"{self.support_fraction!r}, {self.support_weight!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -158,8 +169,10 @@ class WrenchProgram:
         prog: the program.
         contacts: its contacts, in variable order (those of the last :meth:`set_problem`).
         f_C: ``(n, 2)`` decision variables ``(f_n, f_t)`` per contact.
+        shortfall: the slack ``s`` of the support target (``None`` without one: no
+            environment contact, or ``support_fraction`` 0).
         bindings: constraints and the cost by role: ``cost``, ``friction``, ``sliding``,
-            ``unilateral``, ``finger_bound``.
+            ``unilateral``, ``finger_bound``, ``support``.
         weights: the QP's scalars.
         A: ``(3, 2n)`` wrench map, ``W = A x + w_gravity``.
         w_gravity: gravity's wrench.
@@ -174,6 +187,7 @@ class WrenchProgram:
     A: np.ndarray
     w_gravity: np.ndarray
     W_des: np.ndarray
+    shortfall: object | None = None
 
     @property
     def pattern(self) -> tuple[tuple[str, float, float], ...]:
@@ -211,6 +225,10 @@ class WrenchProgram:
         W_des = np.asarray(W_des, float)
         H = 2.0 * (A.T @ Q @ A + np.diag(E))
         g = 2.0 * (A.T @ Q @ (w_g - W_des) - E * x_ref)
+        if self.shortfall is not None:
+            H = np.pad(H, ((0, 1), (0, 1)))
+            H[-1, -1] = 2.0 * w.support_weight
+            g = np.append(g, 0.0)
         self.bindings["cost"][0].evaluator().UpdateCoefficients(H, g, 0.0, is_convex=True)
         self.contacts, self.A, self.w_gravity, self.W_des = contacts, A, w_g, W_des
 
@@ -251,6 +269,16 @@ def build_wrench_program(
              f_t,j = -slip_j mu_j f_n,j              sliding contacts
              f_n,i >= n_min (fingers),  f_n,j >= 0  (environment)
              |(f_n,i, f_t,i)| <= f_max               fingers (second-order cone)
+
+    and, with ``support_fraction`` ``sigma > 0`` and environment contacts, a slack ``s``::
+
+        min  ... + support_weight s^2
+        s.t. sum_environment f_n,j + s >= sigma m g,  s >= 0
+
+    so that among the forces that give ``W_des`` the QP takes those that leave the object's
+    weight on its supports: a plan's minimum-norm forces often carry the whole weight on the
+    fingers under a sliding contact (less normal force, less friction to push against), and a
+    lighter object than the model is then lifted off it.
 
     The wrench is a cost, not a constraint: when the contacts cannot give ``W_des`` the QP
     returns the nearest wrench they can (it is always feasible: ``f_n = n_min, f_t = 0`` for
@@ -307,8 +335,26 @@ def build_wrench_program(
             )
             b.evaluator().set_description(f"{c.name}: force bound")
             bindings["finger_bound"].append(b)
+    bindings["support"] = []
+    x = f_C.reshape(-1)
+    shortfall = None
+    env = [k for k, c in enumerate(contacts) if c.role != "finger"]
+    if weights.support_fraction > 0 and env:
+        shortfall = prog.NewContinuousVariables(1, "support_shortfall")[0]
+        b = prog.AddLinearConstraint(
+            np.ones((1, len(env) + 1)),
+            [weights.support_fraction * mass * gravity],
+            [np.inf],
+            [*f_C[env, 0], shortfall],
+        )
+        b.evaluator().set_description("environment support")
+        bindings["support"].append(b)
+        b = prog.AddBoundingBoxConstraint(0.0, np.inf, shortfall)
+        b.evaluator().set_description("support shortfall >= 0")
+        bindings["support"].append(b)
+        x = np.append(x, shortfall)
     n2 = 2 * len(contacts)
-    b = prog.AddQuadraticCost(np.eye(n2), np.zeros(n2), f_C.reshape(-1), is_convex=True)
+    b = prog.AddQuadraticCost(np.eye(x.size), np.zeros(x.size), x, is_convex=True)
     b.evaluator().set_description("wrench error and reference")
     bindings["cost"].append(b)
     handle = WrenchProgram(
@@ -320,6 +366,7 @@ def build_wrench_program(
         np.zeros((3, n2)),
         np.zeros(3),
         np.zeros(3),
+        shortfall,
     )
     handle.set_problem(contacts, p_WCm, np.array([0.0, -mass * gravity, 0.0]), W_des)
     return handle

@@ -45,6 +45,10 @@ class ControllerParams:
         force_limit_fraction: finger forces are at most this fraction of ``max_force``.
         force_reference_weight: weight of the pull of each finger towards its planned force
             in the wrench QP (per N^2, against squared wrench errors in N).
+        support_fraction: in the wrench QP the environment contacts should carry at least
+            this fraction of the object's (model) weight in normal force (a soft target), so
+            that an object lighter than the model is not lifted off its supports.
+        support_weight: weight of that target's squared shortfall (per N^2).
         torque_scale: torque errors are weighed against force errors over this fraction of
             the object's radius.
         contact_detection: distance (m) within which environment features count as touching.
@@ -86,6 +90,8 @@ class ControllerParams:
     min_normal_force: float = 0.2
     force_limit_fraction: float = 0.95
     force_reference_weight: float = 0.05
+    support_fraction: float = 0.3
+    support_weight: float = 0.5
     torque_scale: float = 0.5
     contact_detection: float = 0.003
     force_tracking_radius: float = 0.01

@@ -87,6 +87,8 @@ class PlanController(TransferControl, TransitControl, LeafSystem):
                 f_max=pr.force_limit_fraction * scenario.robot.max_force,
                 n_min=min(pr.min_normal_force, pr.force_limit_fraction * scenario.robot.max_force),
                 reference_weight=pr.force_reference_weight,
+                support_fraction=pr.support_fraction,
+                support_weight=pr.support_weight,
             ),
         )
         self._sweeps = swept_polygons(scenario, self.steps, self.rho + 0.5 * self.params.clearance)

@@ -41,3 +41,27 @@ def test_world_and_start_pose_set_the_plant():
     # The plant carries the world's mass, the controller the model's.
     assert h.object_body.default_mass() == pytest.approx(world.object.mass)
     assert setup.controller.scenario.object.mass == pytest.approx(sc.object.mass)
+
+
+def test_the_tumble_executes_with_a_box_a_fifth_lighter_than_the_model():
+    """The default tumble plan slides the box on one corner with the fingers carrying its whole
+    weight (the minimum-norm forces leave the table's normal force zero). Followed as planned,
+    a box 20 % lighter than the model was lifted off the table and slid away (the run stopped
+    off the plan at step 6); the wrench QP's support target keeps 30 % of the model's weight on
+    the table and the box reaches the goal through every planned contact state."""
+    sc = load_scenario("models/tumble.yaml")
+    world = dataclasses.replace(
+        sc, object=dataclasses.replace(sc.object, mass=0.8 * sc.object.mass)
+    )
+    plan = hierplan.plan(sc)
+    steps = plan.to_plan_file().to_dict()["steps"]
+    support = [
+        k for k, s in enumerate(steps)
+        if s["kind"] == "transfer" and s["environment"]
+        and all(e["mode"] == "sliding" and max(abs(x) for x in e["force"]) < 1e-6
+                for e in s["environment"])
+    ]  # fmt: skip
+    assert support, "the plan no longer has a transfer whose sliding contacts carry nothing"
+    result = hierplan.simulate(sc, plan, world=world)
+    assert result.success, result.reason
+    assert result.states_followed

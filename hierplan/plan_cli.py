@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from hierplan.arg_types import int_in
+
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_BAD_INPUT = 2
@@ -58,19 +60,6 @@ def run_check(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------ plan
 
 
-def _int_at_least(low: int):  # noqa: ANN202 - an argparse type
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
-        return value
-
-    return parse
-
-
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -98,17 +87,17 @@ def add_plan_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
     p.add_argument(
         "--poses-per-state",
-        type=_int_at_least(1),
+        type=int_in(1),
         metavar="N",
         help="object poses sampled per contact state (default: the scenario's)",
     )
     p.add_argument(
         "--surface-discretization",
-        type=_int_at_least(3),
+        type=int_in(3),
         metavar="N",
         help="robot contact points on the object boundary (default: the scenario's)",
     )
-    p.add_argument("--seed", type=_int_at_least(0), metavar="N", help="random seed")
+    p.add_argument("--seed", type=int_in(0), metavar="N", help="random seed")
     p.add_argument(
         "--time-limit", type=_positive_float, metavar="S", help="wall-clock budget in seconds"
     )
@@ -120,7 +109,7 @@ def add_plan_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--max-contact-paths",
-        type=_int_at_least(1),
+        type=int_in(1),
         default=None,
         metavar="N",
         help="contact-state paths tried while backtracking (default: 200)",

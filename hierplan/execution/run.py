@@ -19,6 +19,8 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hierplan.arg_types import int_in
+
 
 def _time_step(text: str) -> float:
     try:
@@ -30,22 +32,12 @@ def _time_step(text: str) -> float:
     return value
 
 
-def _replans(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}")
-    return value
-
-
 def add_replan_argument(p: argparse.ArgumentParser) -> None:
     """``--replan [N]``: replan up to N times (3 when N is left out) when the run departs
     from the plan."""
     p.add_argument(
         "--replan",
-        type=_replans,
+        type=int_in(0),
         nargs="?",
         const=3,
         default=0,

@@ -17,6 +17,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from hierplan.arg_types import int_in
+
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_BAD_INPUT = 2
@@ -26,26 +28,6 @@ MANIFEST_FORMAT = "hierplan.sweep-run/1"
 def _err(*lines: str) -> None:
     for line in lines:
         print(line, file=sys.stderr)
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-    if not 0 <= value < 2**32:
-        raise argparse.ArgumentTypeError(f"must be in [0, 2^32), got {value}")
-    return value
 
 
 def add_executor_arguments(p: argparse.ArgumentParser) -> None:
@@ -58,7 +40,7 @@ def add_executor_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--workers",
-        type=_positive_int,
+        type=int_in(1),
         metavar="N",
         help="worker processes of the local Dask cluster (default: one per core)",
     )
@@ -167,7 +149,7 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
     add_executor_arguments(p)
     p.add_argument(
         "--max-points",
-        type=_positive_int,
+        type=int_in(1),
         metavar="N",
         help="run at most N points now (the rest stay to do)",
     )
@@ -233,11 +215,13 @@ def run_report_command(args: argparse.Namespace) -> int:
 
 def add_robustness_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", type=Path, metavar="SCENARIO", help="scenario YAML file")
+    p.add_argument("-n", type=int_in(1), required=True, metavar="N", help="perturbed executions")
     p.add_argument(
-        "-n", type=_positive_int, required=True, metavar="N", help="perturbed executions"
-    )
-    p.add_argument(
-        "--seed", type=_seed, default=0, metavar="S", help="seed of the first world (default 0)"
+        "--seed",
+        type=int_in(0, 2**32),
+        default=0,
+        metavar="S",
+        help="seed of the first world (default 0)",
     )
     p.add_argument(
         "--out",

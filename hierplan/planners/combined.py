@@ -33,7 +33,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 
 from hierplan.plan_file import Failure
@@ -60,6 +59,7 @@ from hierplan.planners.run import (
 if TYPE_CHECKING:
     from hierplan.contacts import ContactState
     from hierplan.planners.object_pose import ObjectPoseResult
+    from hierplan.planners.robot_contact import RobotContactGraph
     from hierplan.programs.force_feasibility import ForceFeasibilitySolver
     from hierplan.scenario import Margins, Scenario
 
@@ -69,8 +69,10 @@ class CombinedGraph:
     """The combined graph of one OPG and its search.
 
     Attributes:
-        graph: ``networkx.DiGraph``; nodes ``(pose index, fingers)``, edge attribute ``kind``
-            (``transit`` or ``transfer``).
+        graph: the graph
+            (:class:`~hierplan.planners.robot_contact.graph.RobotContactGraph`; nodes
+            ``(pose index, fingers)``; its ``to_networkx()`` has the edge attribute ``kind``,
+            ``transit`` or ``transfer``).
         poses: pose index -> ``(key, pose, state)``; ``key`` is ``("node", u)`` for OPG node
             ``u`` or ``("waypoint", u, v, k)`` for waypoint ``k`` of OPG edge ``(u, v)``.
         path: the nodes of the path found (empty if none).
@@ -83,7 +85,7 @@ class CombinedGraph:
         time_s: wall time of construction and search.
     """
 
-    graph: nx.DiGraph
+    graph: RobotContactGraph
     poses: list[tuple[tuple, np.ndarray, ContactState]]
     path: list[Any]
     opg_path: list[Any]
@@ -130,7 +132,7 @@ def build_combined_graph(
     limit = scenario.planner.time_limit_s if time_limit_s is None else time_limit_s
     ctx = rcm.Context(scenario, points, rcm.FINGER_RADIUS, solver, rcm.Budget(limit), margins)
     n = scenario.robot.fingers
-    G = nx.DiGraph()
+    G = rcm.RobotContactGraph(n)
     opg = op.graph
     counts = {"transit": 0, "transfer": 0}
     index: dict[tuple, int] = {}

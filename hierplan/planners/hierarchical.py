@@ -98,15 +98,12 @@ def robot_failure_layer(op: ObjectPoseResult, rc: RobotContactResult) -> int:
     result is the layer of pose ``j + 1`` (the last layer when the goal pose was reached but not
     with the fingers released), ``-1`` when the graph has no start node.
     """
-    import networkx as nx
-
-    G = rc.graph
+    G = rc.rcg
     n = len(op.path)
-    starts = [v for v in G.nodes if v[0] == 0 and all(c is None for c in v[1])]
-    if not starts:
+    start = (0, (None,) * G.fingers)
+    if start not in G:
         return -1
-    reach = nx.descendants(G, starts[0]) | {starts[0]}
-    far = max(j for j, _ in reach)
+    far = G.farthest_pose(start)
     return op.path[min(far + 1, n - 1)].layer
 
 
@@ -121,18 +118,15 @@ def failed_motion(op: ObjectPoseResult, rc: RobotContactResult) -> tuple[int, bo
     but the fingers reachable at pose ``j`` have none of them (``False``). ``None`` when the
     goal pose was reached but not with the fingers released, or the RCG has no start node.
     """
-    import networkx as nx
-
-    G = rc.graph
+    G = rc.rcg
     n = len(op.path)
-    starts = [v for v in G.nodes if v[0] == 0 and all(c is None for c in v[1])]
-    if not starts:
+    start = (0, (None,) * G.fingers)
+    if start not in G:
         return None
-    reach = nx.descendants(G, starts[0]) | {starts[0]}
-    far = max(j for j, _ in reach)
+    far = G.farthest_pose(start)
     if far >= n - 1:
         return None
-    return far, not any(u[0] == far and v[0] == far + 1 for u, v in G.edges)
+    return far, not G.has_transfer(far, far + 1)
 
 
 def first_bad_motion(op: ObjectPoseResult, keys: set[tuple]) -> int | None:

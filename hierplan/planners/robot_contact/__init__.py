@@ -38,7 +38,11 @@ from hierplan.planners.robot_contact.feasibility import (
     force_key,
     transfer_setup,
 )
-from hierplan.planners.robot_contact.graph import add_pose_nodes, add_transfer_edges
+from hierplan.planners.robot_contact.graph import (
+    RobotContactGraph,
+    add_pose_nodes,
+    add_transfer_edges,
+)
 from hierplan.planners.robot_contact.result import (
     EnvironmentStep,
     FingerStep,
@@ -64,6 +68,7 @@ __all__ = [
     "EnvironmentStep",
     "FingerStep",
     "RobotContactCounts",
+    "RobotContactGraph",
     "RobotContactPoint",
     "RobotContactResult",
     "RobotContactSpace",

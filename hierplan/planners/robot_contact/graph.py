@@ -11,16 +11,32 @@ Edges
     by first placing the new fingers and then lifting the old ones.
     *Transfer* ``(j, C) -> (j + 1, C)`` (Fig. 3): both ends are nodes and the transfer test of
     the motion passes (:func:`~hierplan.planners.robot_contact.feasibility.transfer_feasible`).
+
+Storage
+    :class:`RobotContactGraph` holds the graph compactly: the nodes of a pose are numbered
+    consecutively, finger set by finger set (the arrangements of one set form a block, in the
+    order of :func:`arrangements`), and the edges are two integer arrays in the order they were
+    added. Its search (:meth:`RobotContactGraph.fewest_steps_path`) and reachability are
+    networkx's, run on a ``networkx.DiGraph`` of those integers
+    (:meth:`RobotContactGraph.digraph`, edges in the same order), so they return what networkx
+    returns on :meth:`RobotContactGraph.to_networkx`, which builds the labelled
+    ``networkx.DiGraph`` (nodes, edges, their order and attributes) when one is wanted. Edges
+    removed after construction (:meth:`RobotContactGraph.remove_edges_from`) leave both.
 """
 
 from __future__ import annotations
 
+import bisect
 import itertools
-from collections.abc import Iterable
+import math
+from array import array
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
 
 import networkx as nx
+import numpy as np
 
-from hierplan.planners.robot_contact.discretization import Fingers, FingerSet
+from hierplan.planners.robot_contact.discretization import Fingers, FingerSet, Node
 from hierplan.planners.robot_contact.feasibility import (
     Context,
     PoseData,
@@ -102,35 +118,363 @@ def _transit_pairs_2(
     return out
 
 
-def add_pose_nodes(G: nx.DiGraph, pd: PoseData, n: int, counts: dict[str, int]) -> None:
-    """Adds the pose's nodes and its transit edges (both directions)."""
-    nodes: list[Fingers] = []
-    for fs, ok in pd.stable.items():
-        if ok:
-            nodes.extend(arrangements(fs, n))
-    j = pd.index
-    G.add_nodes_from(((j, c) for c in nodes), pose_index=j)
-    pairs = _transit_pairs(nodes, set(nodes))
-    counts["transit"] += len(pairs) // 2
-    G.add_edges_from((((j, c), (j, d)) for c, d in pairs), kind="transit")
+def _transit_ids_2(blocks: dict[FingerSet, int]) -> list[int]:
+    """:func:`_transit_pairs_2` on node numbers: the pairs, flattened ``[c0, d0, c1, d1, ..]``.
+
+    ``blocks`` maps each stabilisable finger set of a pose, in node order, to the number of
+    its first arrangement: ``(a, None), (None, a)`` for ``(a,)``, ``(a, b), (b, a)`` for
+    ``(a, b)``, so the sub-states of ``(a, b)`` are ``(a, None) = blocks[(a,)]`` and
+    ``(None, b) = blocks[(b,)] + 1``.
+    """
+    out: list[int] = []
+    none = blocks.get(())
+    has_none = none is not None
+    get = blocks.get
+    for fs, s in blocks.items():
+        k = len(fs)
+        if k == 0:
+            continue
+        if k == 1:
+            if has_none:
+                out += (s, none, none, s, s + 1, none, none, s + 1)
+            continue
+        sa, sb = get((fs[0],)), get((fs[1],))
+        # (a, b) at s: (a, None) = sa, (None, b) = sb + 1; (b, a) at s + 1: sb and sa + 1.
+        for u, ua, ub in (
+            (s, sa, None if sb is None else sb + 1),
+            (s + 1, sb, None if sa is None else sa + 1),
+        ):
+            if ua is not None:
+                out += (u, ua, ua, u)
+            if ub is not None:
+                out += (u, ub, ub, u)
+            if ua is not None and ub is not None:
+                out += (ua, ub, ub, ua)
+            if has_none:
+                out += (u, none, none, u)
+    return out
+
+
+class RobotContactGraph:
+    """The RCG of one run, compact (module docstring): nodes numbered, edges as integers.
+
+    Built by :meth:`add_pose` (a pose's nodes and transits) and :meth:`add_transfers` (a
+    motion's transfer edges), in any interleaving, each pose before the transfers that touch
+    it. Node labels are ``(pose index, fingers)`` as in the paper; :meth:`to_networkx` gives
+    the graph as a ``networkx.DiGraph`` (node attribute ``pose_index``, edge attributes
+    ``kind`` and, for transfers, ``motion``).
+
+    Attributes:
+        fingers: fingers per state.
+        transit_edges: undirected transit pairs.
+        transfer_edges: directed transfer edges.
+    """
+
+    def __init__(self, fingers: int) -> None:
+        self.fingers = fingers
+        self.transit_edges = 0
+        self.transfer_edges = 0
+        self._n = 0
+        self._pose_index: list[int] = []  # per added pose, in order
+        self._pose_start: list[int] = []  # its first node number
+        self._blocks: dict[int, dict[FingerSet, int]] = {}  # pose index -> set -> first node
+        self._block_start: list[int] = []  # every block's first node, increasing
+        self._block_set: list[FingerSet] = []
+        self._src = array("q")
+        self._dst = array("q")
+        self._ops: list[tuple] = []  # what to_networkx replays, in order
+        self._digraph: nx.DiGraph | None = None
+        self._removed: set[tuple[int, int]] = set()  # node-number pairs
+        self._removed_count = 0  # edges among the arrays' that those pairs remove
+        self._perms: dict[int, int] = {}
+
+    # ---------------------------------------------------------------------------- building
+
+    def _size(self, k: int) -> int:
+        m = self._perms.get(k)
+        if m is None:
+            m = self._perms[k] = math.perm(self.fingers, k)
+        return m
+
+    def add_pose(self, pd: PoseData) -> None:
+        """Adds the pose's nodes and its transit edges (both directions)."""
+        j = pd.index
+        if j in self._blocks:
+            raise ValueError(f"pose {j} added twice")
+        first = k = self._n
+        blocks: dict[FingerSet, int] = {}
+        for fs, ok in pd.stable.items():
+            if ok:
+                blocks[fs] = k
+                self._block_start.append(k)
+                self._block_set.append(fs)
+                k += self._size(len(fs))
+        self._n = k
+        self._blocks[j] = blocks
+        self._pose_index.append(j)
+        self._pose_start.append(first)
+        e0 = len(self._src)
+        if self.fingers == 2:
+            flat = _transit_ids_2(blocks)
+            self._src.extend(flat[0::2])
+            self._dst.extend(flat[1::2])
+        elif blocks:
+            labels = [c for fs in blocks for c in arrangements(fs, self.fingers)]
+            ids = {c: first + i for i, c in enumerate(labels)}
+            pairs = _transit_pairs(labels, set(labels))
+            self._src.extend([ids[c] for c, _ in pairs])
+            self._dst.extend([ids[d] for _, d in pairs])
+        e1 = len(self._src)
+        self.transit_edges += (e1 - e0) // 2
+        self._ops.append(("pose", j, first, k, e0, e1))
+        self._digraph = None
+
+    def add_transfers(self, ctx: Context, tr: Transfer, a: PoseData, b: PoseData) -> None:
+        """Adds the transfer edges of ``tr`` from pose ``a`` to pose ``b``: one per arrangement
+        of every finger set stabilisable at both whose transfer test passes (sets tested
+        fewest fingers first)."""
+        common = sorted(
+            (fs for fs, ok in a.stable.items() if ok and b.stable.get(fs, False)),
+            key=lambda fs: (len(fs), fs),
+        )
+        ba, bb = self._blocks[a.index], self._blocks[b.index]
+        e0 = len(self._src)
+        for fs in common:
+            if transfer_feasible(ctx, tr, a, fs):
+                m, s, t = self._size(len(fs)), ba[fs], bb[fs]
+                self._src.extend(range(s, s + m))
+                self._dst.extend(range(t, t + m))
+        e1 = len(self._src)
+        self.transfer_edges += e1 - e0
+        self._ops.append(("transfer", tr.index, e0, e1))
+        self._digraph = None
+
+    # ----------------------------------------------------------------------------- reading
+
+    def number_of_nodes(self) -> int:
+        return self._n
+
+    def number_of_edges(self) -> int:
+        return len(self._src) - self._removed_count
+
+    def node_id(self, node: Node) -> int | None:
+        """The number of ``node`` (``(pose index, fingers)``), ``None`` if it is not a node."""
+        j, c = node
+        blocks = self._blocks.get(j)
+        if blocks is None or len(c) != self.fingers:
+            return None
+        fs = tuple(sorted(p for p in c if p is not None))
+        s = blocks.get(fs)
+        if s is None:
+            return None
+        for r, arr in enumerate(arrangements(fs, self.fingers)):
+            if arr == c:
+                return s + r
+        return None
+
+    def __contains__(self, node: object) -> bool:
+        try:
+            return self.node_id(node) is not None  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            return False
+
+    def label(self, v: int) -> Node:
+        """The label ``(pose index, fingers)`` of node number ``v``."""
+        b = bisect.bisect_right(self._block_start, v) - 1
+        p = bisect.bisect_right(self._pose_start, v) - 1
+        fs = self._block_set[b]
+        r = v - self._block_start[b]
+        return self._pose_index[p], next(itertools.islice(arrangements(fs, self.fingers), r, None))
+
+    def labels(self) -> Iterator[Node]:
+        """Every node's label, in node order."""
+        p = 0
+        starts = self._pose_start
+        for s, fs in zip(self._block_start, self._block_set, strict=True):
+            while p + 1 < len(starts) and starts[p + 1] <= s:
+                p += 1
+            j = self._pose_index[p]
+            for c in arrangements(fs, self.fingers):
+                yield j, c
+
+    @property
+    def nodes(self) -> list[Node]:
+        return list(self.labels())
+
+    def pose_of(self, v: int) -> int:
+        """The pose index of node number ``v``."""
+        return self._pose_index[bisect.bisect_right(self._pose_start, v) - 1]
+
+    def pose_and_set(self, v: int) -> tuple[int, FingerSet]:
+        """The pose index and the finger set (sorted points) of node number ``v``."""
+        b = bisect.bisect_right(self._block_start, v) - 1
+        return self.pose_of(v), self._block_set[b]
+
+    def finger_counts(self) -> np.ndarray:
+        """Each node's number of finger contacts, in node order."""
+        sizes = [len(fs) for fs in self._block_set]
+        reps = [self._size(k) for k in sizes]
+        return np.repeat(np.array(sizes, dtype=float), reps)
+
+    def _edges(self, e0: int, e1: int) -> Iterator[tuple[int, int]]:
+        """The edges ``e0 .. e1 - 1`` as node-number pairs, without the removed ones."""
+        pairs = zip(self._src[e0:e1], self._dst[e0:e1], strict=True)
+        if not self._removed:
+            return pairs
+        removed = self._removed
+        return (e for e in pairs if e not in removed)
+
+    def digraph(self) -> nx.DiGraph:
+        """The graph on node numbers as a ``networkx.DiGraph`` (edge attributes as
+        :meth:`to_networkx`'s), its nodes and edges added in the order they were added here, so
+        every node's successors are in the same order as there. Built when first asked for and
+        kept while the graph is unchanged (:meth:`remove_edges_from` updates it)."""
+        if self._digraph is None:
+            H = nx.DiGraph()
+            H.add_nodes_from(range(self._n))
+            for op in self._ops:
+                if op[0] == "pose":
+                    H.add_edges_from(self._edges(op[4], op[5]), kind="transit")
+                else:
+                    H.add_edges_from(self._edges(op[2], op[3]), kind="transfer", motion=op[1])
+            self._digraph = H
+        return self._digraph
+
+    def has_edge(self, u: Node, v: Node) -> bool:
+        a, b = self.node_id(u), self.node_id(v)
+        return a is not None and b is not None and self.digraph().has_edge(a, b)
+
+    def edge_data(self, u: Node, v: Node) -> dict:
+        """The attributes of edge ``u -> v`` (``kind``; ``motion`` for a transfer)."""
+        a, b = self.node_id(u), self.node_id(v)
+        if a is None or b is None:
+            raise KeyError(f"the edge {u}-{v} is not in the graph")
+        return self.digraph().edges[a, b]
+
+    def remove_edges_from(self, edges: Iterable[tuple[Node, Node]]) -> None:
+        """Removes the edges ``(u, v)`` given (those that are not edges are ignored), as
+        ``networkx.DiGraph.remove_edges_from`` does."""
+        src = np.frombuffer(self._src, dtype=np.int64) if len(self._src) else np.zeros(0, int)
+        dst = np.frombuffer(self._dst, dtype=np.int64) if len(self._dst) else np.zeros(0, int)
+        for u, v in edges:
+            a, b = self.node_id(u), self.node_id(v)
+            if a is None or b is None or (a, b) in self._removed:
+                continue
+            found = int(np.count_nonzero((src == a) & (dst == b)))
+            if found:
+                self._removed.add((a, b))
+                self._removed_count += found
+                if self._digraph is not None:
+                    self._digraph.remove_edge(a, b)
+
+    def descendants(self, source: Node) -> set[Node]:
+        """Every node reachable from ``source`` (``source`` excluded), as networkx's."""
+        return {self.label(v) for v in self._reach(source)}
+
+    def _reach(self, source: Node) -> set[int]:
+        s = self.node_id(source)
+        if s is None:
+            raise nx.NetworkXError(f"The node {source} is not in the graph.")
+        return nx.descendants(self.digraph(), s)
+
+    def farthest_pose(self, source: Node) -> int:
+        """The largest pose index reachable from ``source`` (``source`` included)."""
+        return max([source[0]] + [self.pose_of(v) for v in self._reach(source)])
+
+    def has_transfer(self, j: int, k: int) -> bool:
+        """Whether some transfer edge goes from pose ``j`` to pose ``k``."""
+        for op in self._ops:
+            if op[0] == "transfer":  # one motion's edges join one pair of poses
+                e = next(self._edges(op[2], op[3]), None)
+                if e is not None and self.pose_of(e[0]) == j and self.pose_of(e[1]) == k:
+                    return True
+        return False
+
+    def fewest_steps_path(
+        self,
+        source: Node,
+        target: Node,
+        node_cost: Callable[[Node], float] | None = None,
+        edge_cost: Callable[[int, int, dict[str, Any]], float] | None = None,
+        edge_cost_max: float = 1.0,
+    ) -> list[Node] | None:
+        """A path with the fewest edges from ``source`` to ``target``; among those, the least
+        summed ``(n + 1) edge_cost`` (each in ``[0, edge_cost_max]``) plus ``node_cost`` (>= 0;
+        default the finger count) of the nodes after ``source``, ``n`` the largest node cost.
+        ``None`` if there is none.
+
+        ``edge_cost`` takes the edge's node numbers and its attributes (:meth:`pose_and_set`
+        reads a number). This is ``fewest_steps_path`` of
+        :mod:`~hierplan.planners.robot_contact.search` on :meth:`to_networkx`, run on
+        :meth:`digraph`: ``networkx.dijkstra_path`` with the same float weights, the same
+        successor order and so the same path, ties included.
+        """
+        s, t = self.node_id(source), self.node_id(target)
+        if s is None or t is None:
+            return None
+        if node_cost is None:
+            cost = self.finger_counts().tolist()
+        else:
+            cost = [node_cost(v) for v in self.labels()]
+        n = max(cost, default=0.0)
+        w_e = (n + 1.0) * edge_cost_max if edge_cost is not None else 0.0
+        big = 1.0 + len(cost) * (n + w_e)
+        if edge_cost is None:
+
+            def weight(u: int, v: int, d: dict[str, Any]) -> float:
+                return big + cost[v]
+
+        else:
+            k = n + 1.0
+
+            def weight(u: int, v: int, d: dict[str, Any]) -> float:
+                return big + k * edge_cost(u, v, d) + cost[v]
+
+        try:
+            path = nx.dijkstra_path(self.digraph(), s, t, weight=weight)
+        except nx.NetworkXNoPath:
+            return None
+        return [self.label(v) for v in path]
+
+    def to_networkx(self) -> nx.DiGraph:
+        """The graph as a ``networkx.DiGraph``, nodes and edges added in the order they were
+        added here (so with the same successor order)."""
+        G = nx.DiGraph()
+        labels = self.nodes
+        for op in self._ops:
+            if op[0] == "pose":
+                _, j, first, end, e0, e1 = op
+                G.add_nodes_from(labels[first:end], pose_index=j)
+                G.add_edges_from(
+                    ((labels[a], labels[b]) for a, b in self._edges(e0, e1)), kind="transit"
+                )
+            else:
+                _, motion, e0, e1 = op
+                G.add_edges_from(
+                    ((labels[a], labels[b]) for a, b in self._edges(e0, e1)),
+                    kind="transfer",
+                    motion=motion,
+                )
+        return G
+
+
+def add_pose_nodes(G: RobotContactGraph, pd: PoseData, n: int, counts: dict[str, int]) -> None:
+    """Adds the pose's nodes and its transit edges (both directions) to ``G``."""
+    before = G.transit_edges
+    G.add_pose(pd)
+    counts["transit"] += G.transit_edges - before
 
 
 def add_transfer_edges(
     ctx: Context,
-    G: nx.DiGraph,
+    G: RobotContactGraph,
     tr: Transfer,
     a: PoseData,
     b: PoseData,
     n: int,
     counts: dict[str, int],
 ) -> None:
-    common = sorted(
-        (fs for fs, ok in a.stable.items() if ok and b.stable.get(fs, False)),
-        key=lambda fs: (len(fs), fs),
-    )
-    edges = []
-    for fs in common:
-        if transfer_feasible(ctx, tr, a, fs):
-            edges.extend(((a.index, c), (b.index, c)) for c in arrangements(fs, n))
-    counts["transfer"] += len(edges)
-    G.add_edges_from(edges, kind="transfer", motion=tr.index)
+    """Adds the transfer edges of ``tr`` from pose ``a`` to pose ``b`` to ``G``."""
+    before = G.transfer_edges
+    G.add_transfers(ctx, tr, a, b)
+    counts["transfer"] += G.transfer_edges - before

@@ -8,7 +8,7 @@ forces that hold the object there (eqs. 1-2) or, for a transfer, move it (eq. 3)
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 from typing import TYPE_CHECKING, Literal
 
@@ -20,6 +20,7 @@ from hierplan.motion import Motion
 from hierplan.planners.robot_contact.discretization import Fingers, Node, RobotContactPoint
 
 if TYPE_CHECKING:
+    from hierplan.planners.robot_contact.graph import RobotContactGraph
     from hierplan.scenario import Margins
 
 StepKind = Literal["start", "transit", "transfer"]
@@ -218,8 +219,11 @@ class RobotContactResult:
     Attributes:
         status: FOUND, NO_PATH or TIMEOUT.
         reason: why no path exists (empty when found).
-        graph: the RCG (``networkx.DiGraph``; nodes ``(pose index, fingers)``; edge attribute
-            ``kind`` = ``transit`` or ``transfer``). Transits appear in both directions.
+        rcg: the RCG in its compact form
+            (:class:`~hierplan.planners.robot_contact.graph.RobotContactGraph`).
+        graph: the RCG as a ``networkx.DiGraph`` (nodes ``(pose index, fingers)``; edge
+            attribute ``kind`` = ``transit`` or ``transfer``), built from :attr:`rcg` when first
+            read. Transits appear in both directions.
         steps: the plan, first step ``start``.
         counts: graph sizes and solver effort.
         time_s: wall time of the stage.
@@ -231,7 +235,7 @@ class RobotContactResult:
 
     status: RobotContactStatus
     reason: str
-    graph: nx.DiGraph
+    rcg: RobotContactGraph
     steps: list[RobotContactStep]
     counts: RobotContactCounts
     time_s: float
@@ -239,9 +243,16 @@ class RobotContactResult:
     stage: str = "robot_contact"
     margins: Margins | None = None
     levels_tried: int = 1
+    _graph: nx.DiGraph | None = field(default=None, init=False, repr=False, compare=False)
 
     def __bool__(self) -> bool:
         return self.status is RobotContactStatus.FOUND
+
+    @property
+    def graph(self) -> nx.DiGraph:
+        if self._graph is None:
+            self._graph = self.rcg.to_networkx()
+        return self._graph
 
     @property
     def path(self) -> list[Node]:

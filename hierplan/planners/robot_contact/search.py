@@ -54,6 +54,7 @@ from hierplan.planners.robot_contact.feasibility import (
     transfer_solve,
 )
 from hierplan.planners.robot_contact.graph import (
+    RobotContactGraph,
     add_pose_nodes,
     add_transfer_edges,
     arrangements,
@@ -196,7 +197,7 @@ def _plan_at(
     solved0, clar0, total0 = solver.programs_solved, solver.clarabel_time_s, solver.total_time_s
     ctx = Context(scenario, points, finger_radius, solver, Budget(time_limit_s), margins)
     n = scenario.robot.fingers
-    G = nx.DiGraph()
+    G = RobotContactGraph(n)
     pds: list[PoseData] = []
     transfers: list[Transfer] = []
     counts = {"transit": 0, "transfer": 0}
@@ -288,7 +289,7 @@ def finger_count(v: Node) -> int:
 
 
 def fewest_steps_path(
-    G: nx.DiGraph,
+    G: nx.DiGraph | RobotContactGraph,
     source: Hashable,
     target: Hashable,
     node_cost: Callable[[Hashable], float],
@@ -302,7 +303,9 @@ def fewest_steps_path(
     ``networkx`` Dijkstra with edge weight ``B + (n + 1) edge_cost(u, v, d) + node_cost(v)``
     for an edge into ``v``, ``B`` larger than any path's summed costs: a path with fewer edges
     always weighs less, so steps come first exactly; an edge cost outweighs a node cost
-    of up to ``n`` on its edge.
+    of up to ``n`` on its edge. On a
+    :class:`~hierplan.planners.robot_contact.graph.RobotContactGraph` the same Dijkstra runs on
+    its node numbers (its own ``fewest_steps_path``, same path).
 
     >>> G = nx.DiGraph([("s", "a"), ("s", "b"), ("a", "t"), ("b", "t"), ("s", "c"), ("c", "d")])
     >>> G.add_edge("d", "t")
@@ -314,6 +317,16 @@ def fewest_steps_path(
     >>> fewest_steps_path(G, "t", "s", lambda v: 0) is None
     True
     """
+    if isinstance(G, RobotContactGraph):
+        on_ids = None
+        if edge_cost is not None:
+            cost_of, label = edge_cost, G.label
+
+            def on_ids(u: int, v: int, d: dict[str, Any]) -> float:
+                return cost_of(label(u), label(v), d)
+
+        nc = None if node_cost is finger_count else node_cost
+        return G.fewest_steps_path(source, target, nc, on_ids, edge_cost_max)  # type: ignore
     if source not in G or target not in G:
         return None
     cost = {v: node_cost(v) for v in G}
@@ -334,7 +347,7 @@ def fewest_steps_path(
 
 def verified_path(
     ctx: Context,
-    G: nx.DiGraph,
+    G: RobotContactGraph,
     start: Node,
     goal: Node,
     pds: Sequence[PoseData],
@@ -345,14 +358,22 @@ def verified_path(
     (:func:`~hierplan.planners.robot_contact.feasibility.samples_feasible`): a transfer of the
     path that fails has its edges (every arrangement of its finger set along that motion)
     removed from ``G`` and the search runs again. ``None`` when no path is left."""
-    cost = None if ctx.margins.is_none else step_cost(ctx, pds, transfers)
+    if ctx.margins.is_none:
+        cost = None
+    else:
+        of, where = _step_cost_of(ctx, pds, transfers), G.pose_and_set
+
+        def cost(u: int, v: int, d: dict[str, Any]) -> float:
+            j, fs = where(v)
+            return of(j, fs, d)
+
     while True:
-        path = fewest_steps_path(G, start, goal, finger_count, cost)
+        path = G.fewest_steps_path(start, goal, None, cost)
         if path is None or ctx.margins.transfer_poses <= 1:
             return path
         bad = None
         for u, v in itertools.pairwise(path):
-            d = G.edges[u, v]
+            d = G.edge_data(u, v)
             if d.get("kind") == "transfer" and not samples_feasible(
                 ctx, transfers[d["motion"]], _key(v[1])
             ):
@@ -378,6 +399,19 @@ def step_cost(
     without forces (inferred from a feasible subset) takes the best of its subsets'; none known
     at all: 0. Memoised per pose or motion and finger set.
     """
+    of = _step_cost_of(ctx, pds, transfers)
+
+    def cost(u: Node, v: Node, d: dict[str, Any]) -> float:
+        return of(v[0], _key(v[1]), d)
+
+    return cost
+
+
+def _step_cost_of(
+    ctx: Context, pds: Sequence[PoseData], transfers: Sequence[Transfer]
+) -> Callable[[int, FingerSet, dict[str, Any]], float]:
+    """:func:`step_cost` of an edge into finger set ``fs`` at pose ``j`` with attributes ``d``:
+    ``of(j, fs, d)``."""
     memo: dict[tuple, float] = {}
 
     def margins_of(sols: dict[FingerSet, ForceSolution], fs: FingerSet) -> float:
@@ -390,27 +424,30 @@ def step_cost(
             best = c if best is None else min(best, c)
         return 0.0 if best is None else best
 
-    def cost(u: Node, v: Node, d: dict[str, Any]) -> float:
-        fs = _key(v[1])
-        if d.get("kind") == "transfer":
-            key = ("t", d["motion"], fs)
-            tr = transfers[d["motion"]]
-            sols = {**tr.shared, **tr.solutions}
-        else:
-            key = ("p", v[0], fs)
-            sols = {**pds[v[0]].shared, **pds[v[0]].solutions}
+    def of(j: int, fs: FingerSet, d: dict[str, Any]) -> float:
+        transfer = d.get("kind") == "transfer"
+        key = ("t", d["motion"], fs) if transfer else ("p", j, fs)
         c = memo.get(key)
         if c is None:
+            if transfer:
+                tr = transfers[d["motion"]]
+                sols = {**tr.shared, **tr.solutions}
+            else:
+                sols = {**pds[j].shared, **pds[j].solutions}
             c = memo[key] = margins_of(sols, fs)
         return c
 
-    return cost
+    return of
 
 
 def _no_path_reason(
-    G: nx.DiGraph, start: Node, transfers: list[Transfer], pds: list[PoseData], max_force: float
+    G: RobotContactGraph,
+    start: Node,
+    transfers: list[Transfer],
+    pds: list[PoseData],
+    max_force: float,
 ) -> str:
-    reach = nx.descendants(G, start) | {start}
+    reach = G.descendants(start) | {start}
     far = max(j for j, _ in reach)
     if far == len(pds) - 1:
         return (

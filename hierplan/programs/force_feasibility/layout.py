@@ -4,19 +4,29 @@
 mode; motion or not; finger bounds or not). :class:`Layout` is one Drake
 :class:`MathematicalProgram` of a pattern with its index arrays, preallocated coefficient
 matrices and binding evaluators: new data costs a few array writes and one
-``UpdateCoefficients`` per binding whose data changed. It solves with Drake's
+``UpdateCoefficients`` per binding (:meth:`Layout.sync_drake`). It solves with Drake's
 :class:`ClarabelSolver` (one instance, shared by every layout) and decodes the answer into a
 :class:`~hierplan.programs.force_feasibility.solution.ForceSolution` with its residual checks.
 Both the one-off builders (:mod:`.program`) and the cached solver (:mod:`.solver`) use it.
+
+The cached solver's fast path, :meth:`Layout.solve_fast`, gives the same data to Clarabel
+directly (its Python package: one sparse pattern per layout whose values are rewritten, no
+Drake program to translate), decides feasibility from that answer with the same residual
+checks, and leaves the minimum-norm forces to be read from the Drake solve of the same
+program, run only when they are read (:meth:`Layout.exact_solver`): a plan's forces are
+Drake's, bit for bit, whichever path decided feasibility.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
+import clarabel
 import numpy as np
+import scipy.sparse as sp
 from pydrake.solvers import (
     Binding,
     ClarabelSolver,
@@ -35,6 +45,11 @@ from hierplan.programs.force_feasibility.solution import (
 _ROLES = ("equilibrium", "friction", "unilateral", "sliding", "finger_bound", "k_min")
 _INFEASIBLE = ("PrimalInfeasible", "AlmostPrimalInfeasible")
 _SOLVER = ClarabelSolver()
+_SETTINGS = clarabel.DefaultSettings()
+_SETTINGS.verbose = False
+_SETTINGS.presolve_enable = False  # removes only rows with infinite bounds (there are none); off,
+# Clarabel allows the data of a built solver to be replaced
+_ALMOST = ("Solved", "AlmostSolved")
 
 
 class Pattern(NamedTuple):
@@ -85,8 +100,17 @@ class Layout:
         self.finger_list = self.fingers.tolist()
         ns, nk = len(self.slide), len(self.stick)
         self.ns, self.nk, self.ns3 = ns, nk, 3 + ns
-        self.B = np.zeros((3 + ns + 2 * nk + n, self.nv))
-        self.b = np.zeros(3 + ns + 2 * nk + n)
+        nb = 3 + ns + 2 * nk + n
+        self.nb = nb
+        # Clarabel's A x + s = b, s in K: the rows of B (zero cone, then non-negative), the
+        # k_min row (-k <= -k_min) and a second-order cone (max_force, f_n, f_t) per bounded
+        # finger. B and b are views of the top of M and bc.
+        kb = int(self.k_bounded)
+        nf = len(self.fingers) if self.bounded else 0
+        self.M = np.zeros((nb + kb + 3 * nf, self.nv))
+        self.bc = np.zeros(nb + kb + 3 * nf)
+        self.B = self.M[:nb]
+        self.b = self.bc[:nb]
         self.E = self.B[:3]
         self.e = self.b[:3]
         self.E2n = self.B[:3, : 2 * n]
@@ -110,7 +134,49 @@ class Layout:
         self.max_force: object = UNSET
         self.k_min: object = UNSET
         self.mg = 0.0
+        self._clarabel: tuple | None = None
+        self._persistent: clarabel.DefaultSolver | None = None
         self._build_program(names)
+
+    def _clarabel_problem(self) -> tuple:
+        """``(P, q, A, rows, cols, cones)`` of the direct Clarabel form (built once): ``A`` has
+        a fixed sparsity pattern whose values are ``M[rows, cols]``."""
+        if self._clarabel is None:
+            n, nv, nb, ns, nk = self.n, self.nv, self.nb, self.ns, self.nk
+            M = self.M
+            mask = np.zeros(M.shape, dtype=bool)
+            mask[:3, :] = True
+            mask[3 : 3 + ns, :] = M[3 : 3 + ns, :] != 0.0
+            mask[3 : 3 + ns][np.arange(ns), 2 * self.slide] = True
+            fr = slice(3 + ns, 3 + ns + 2 * nk)
+            mask[fr, :] = M[fr, :] != 0.0
+            mask[fr][self.fric_at] = True
+            mask[3 + ns + 2 * nk : nb, :] = M[3 + ns + 2 * nk : nb, :] != 0.0
+            cones = [clarabel.ZeroConeT(3 + ns)]
+            nn = 2 * nk + n
+            r = nb
+            if self.k_bounded:
+                M[r, 2 * n] = -1.0
+                mask[r, 2 * n] = True
+                r += 1
+                nn += 1
+            if nn:
+                cones.append(clarabel.NonnegativeConeT(nn))
+            if self.bounded:
+                for i in self.finger_list:
+                    M[r + 1, 2 * i] = M[r + 2, 2 * i + 1] = -1.0
+                    mask[r + 1, 2 * i] = mask[r + 2, 2 * i + 1] = True
+                    cones.append(clarabel.SecondOrderConeT(3))
+                    r += 3
+            cols, rows = np.nonzero(mask.T)  # column-major: CSC order
+            ptr = np.zeros(nv + 1, dtype=np.int64)
+            np.cumsum(np.bincount(cols, minlength=nv), out=ptr[1:])
+            A = sp.csc_matrix((M[rows, cols], rows, ptr), shape=M.shape)
+            diag = np.arange(2 * n)
+            pptr = np.concatenate([np.arange(2 * n + 1), np.full(nv - 2 * n, 2 * n)])
+            P = sp.csc_matrix((np.full(2 * n, 2.0), diag, pptr), shape=(nv, nv))
+            self._clarabel = (P, np.zeros(nv), A, rows, cols, cones)
+        return self._clarabel
 
     def _build_program(self, names: Sequence[str]) -> None:
         pattern, n = self.pattern, self.n
@@ -175,7 +241,8 @@ class Layout:
         d: tuple[float, float, float] | None,
         k_min: float | None,
     ) -> None:
-        """Writes one problem's data into the bindings (contacts of this layout's pattern)."""
+        """Writes one problem's data (contacts of this layout's pattern) into ``M`` and ``bc``;
+        :meth:`sync_drake` gives it to the Drake program."""
         n = self.n
         if n:
             # Column 2i of E is the wrench about c of a unit normal force at contact i, column
@@ -188,28 +255,37 @@ class Layout:
         if d is not None:
             self.kcol[:] = (-d[0], -d[1], -d[2])
         self.b[1] = self.mg = mg
-        if self.nv:
-            self.eq_eval.UpdateCoefficients(self.E, self.e)
         if self.nk:
             m = tuple([contacts[i]._fric[0] for i in self.stick_list])
             if m != self.mu_stick:
                 self.A[self.fric_at] = -np.array(m + m)
-                self.fric_eval.UpdateCoefficients(self.A, self.fric_lb, self.fric_ub)
                 self.mu_stick = m
         if self.ns:
             m = tuple([contacts[i]._fric[0] * contacts[i]._fric[1] for i in self.slide_list])
             if m != self.mu_slide:
                 self.S[self.slide_at] = m
-                self.slide_eval.UpdateCoefficients(self.S, self.b[3 : self.ns3])
                 self.mu_slide = m
         if self.bounded and max_force != self.max_force:
-            cone_b = np.array([max_force, 0.0, 0.0])
-            for ev in self.cone_evals:
-                ev.UpdateCoefficients(_LORENTZ_A, cone_b)
+            self.bc[self.nb + int(self.k_bounded) :: 3] = max_force
             self.max_force = max_force
         if self.k_bounded and k_min != self.k_min:
-            self.k_eval.set_bounds([k_min], [np.inf])
+            self.bc[self.nb] = -k_min  # type: ignore[operator]
             self.k_min = k_min
+
+    def sync_drake(self) -> None:
+        """Gives the data of the last :meth:`set_data` to the Drake program's bindings."""
+        if self.nv:
+            self.eq_eval.UpdateCoefficients(self.E, self.e)
+        if self.nk:
+            self.fric_eval.UpdateCoefficients(self.A, self.fric_lb, self.fric_ub)
+        if self.ns:
+            self.slide_eval.UpdateCoefficients(self.S, self.b[3 : self.ns3])
+        if self.bounded:
+            cone_b = np.array([self.max_force, 0.0, 0.0])
+            for ev in self.cone_evals:
+                ev.UpdateCoefficients(_LORENTZ_A, cone_b)
+        if self.k_bounded:
+            self.k_eval.set_bounds([self.k_min], [np.inf])
 
     def residuals(self, x: np.ndarray) -> tuple[float, float, float]:
         """The ``(equilibrium, friction, bound)`` residuals of ``x`` for the current data."""
@@ -247,15 +323,63 @@ class Layout:
             False, kind, contacts, x, self.motion, _NAN3, status, details.solve_time
         )
 
+    def _empty(self, contacts: tuple[ForceContact, ...]) -> ForceSolution:
+        # No contact and no k: only gravity, which nothing balances (Clarabel cannot take an
+        # empty program).
+        ok = not self.mg > 0.0
+        kind: SolutionStatus = "feasible" if ok else "infeasible"
+        status = "Solved" if ok else "PrimalInfeasible"
+        return ForceSolution(ok, kind, contacts, _EMPTY, False, (self.mg, 0.0, 0.0), status, 0.0)
+
     def solve(self, contacts: tuple[ForceContact, ...]) -> ForceSolution:
-        """Solves the program as its data stands (Drake's ``ClarabelSolver``)."""
+        """Solves the Drake program as it stands (Drake's ``ClarabelSolver``; the bindings hold
+        the data of the last :meth:`sync_drake`)."""
         if not self.nv:
-            # No contact and no k: only gravity, which nothing balances (Clarabel cannot take
-            # an empty program).
-            ok = not self.mg > 0.0
-            kind: SolutionStatus = "feasible" if ok else "infeasible"
-            status = "Solved" if ok else "PrimalInfeasible"
-            return ForceSolution(
-                ok, kind, contacts, _EMPTY, False, (self.mg, 0.0, 0.0), status, 0.0
-            )
+            return self._empty(contacts)
         return self.finish(_SOLVER.Solve(self.prog, None, None), contacts)
+
+    def solve_fast(self, contacts: tuple[ForceContact, ...]) -> ForceSolution:
+        """Solves the data of the last :meth:`set_data` with Clarabel directly.
+
+        The same program as :meth:`solve` (same rows and cones, ``f^T f`` cost), the same
+        status rules and residual checks; the answer differs from Drake's only within
+        Clarabel's tolerances. Feasible answers read their forces from
+        :meth:`exact_solver` when the caller attaches one.
+        """
+        if not self.nv:
+            return self._empty(contacts)
+        P, q, A, rows, cols, cones = self._clarabel_problem()
+        data = self.M[rows, cols]
+        solver = self._persistent
+        if solver is None:
+            A.data[:] = data
+            solver = self._persistent = clarabel.DefaultSolver(P, q, A, self.bc, cones, _SETTINGS)
+        else:
+            solver.update(A=data, b=self.bc)
+        t0 = time.perf_counter()
+        out = solver.solve()
+        solve_time = time.perf_counter() - t0
+        status = str(out.status)
+        x = np.array(out.x)
+        if status in _ALMOST:
+            r = self.residuals(x)
+            ok = r[0] <= EQUILIBRIUM_TOL and r[1] <= CONE_TOL and r[2] <= CONE_TOL
+            kind: SolutionStatus = "feasible" if ok else "numerical_failure"
+            return ForceSolution(ok, kind, contacts, x, self.motion, r, status, solve_time)
+        kind = "infeasible" if status in _INFEASIBLE else "numerical_failure"
+        return ForceSolution(False, kind, contacts, x, self.motion, _NAN3, status, solve_time)
+
+    def exact_solver(
+        self,
+        contacts: tuple[ForceContact, ...],
+        data: tuple,
+    ) -> Callable[[], ForceSolution]:
+        """A function that solves the program of ``contacts`` and ``data`` (the arguments of
+        :meth:`set_data` after the contacts) through Drake, as :meth:`solve` would have."""
+
+        def run() -> ForceSolution:
+            self.set_data(contacts, *data)
+            self.sync_drake()
+            return self.solve(contacts)
+
+        return run

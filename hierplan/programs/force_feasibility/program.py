@@ -183,6 +183,7 @@ def build_program(
     cs = tuple(contacts)
     L = Layout(pattern, [x.name for x in cs])
     L.set_data(cs, float(mass) * float(gravity), c[0], c[1], max_force, d, k_min)
+    L.sync_drake()
     return program_from_layout(L, cs, mass, gravity, c, max_force, d, k_min)
 
 

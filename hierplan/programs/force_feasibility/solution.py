@@ -2,12 +2,15 @@
 
 A solution is feasible when the solver returns forces *and* they meet the equilibrium
 (eqs. (1) and (3)) and cone tolerances below; it decodes the minimum-norm forces, the cost
-``f^T f`` and eq. (3)'s ``k`` only when they are read.
+``f^T f`` and eq. (3)'s ``k`` only when they are read. A solution of the cached solver's fast
+path carries the Drake solve of its program and runs it then, once: the forces read are
+always those of that solve.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -28,7 +31,11 @@ class ForceSolution:
     """The decoded answer of a force program; truthy when feasible. Read-only by convention.
 
     Built cheaply after every solve: it keeps the solver's raw vector and the contacts, and
-    decodes the forces, the cost and the reason text only when they are read.
+    decodes the forces, the cost and the reason text only when they are read. With ``exact``
+    (a function returning the Drake solve of the same program), the forces, ``k`` and the
+    cost are read from that solve, run when one of them is first read; its residuals then
+    replace the deciding answer's (if it fails, which a program within the tolerances should
+    not, the deciding answer's checked forces stay).
 
     Attributes:
         feasible: the solver found forces and they pass the residual checks below.
@@ -67,6 +74,7 @@ class ForceSolution:
         "_motion",
         "_note",
         "_f_W",
+        "_exact",
     )
 
     def __init__(
@@ -80,6 +88,7 @@ class ForceSolution:
         solver_status: str,
         solve_time_s: float,
         note: str = "",
+        exact: Callable[[], ForceSolution] | None = None,
     ) -> None:
         self.feasible = feasible
         self.status = status
@@ -91,6 +100,19 @@ class ForceSolution:
         self.solve_time_s = solve_time_s
         self._note = note
         self._f_W = None
+        self._exact = exact if feasible else None
+
+    def _xv(self) -> np.ndarray:
+        """The decision vector, from the exact solve when there is one to run."""
+        if self._exact is not None:
+            ref = self._exact()
+            self._exact = None
+            if ref.feasible:
+                self._x = ref._x
+                self.equilibrium_residual = ref.equilibrium_residual
+                self.friction_violation = ref.friction_violation
+                self.bound_violation = ref.bound_violation
+        return self._x
 
     def __bool__(self) -> bool:
         return self.feasible
@@ -129,7 +151,7 @@ class ForceSolution:
         n = len(self.contacts)
         if not self.feasible:
             return np.full((n, 2), np.nan)
-        return self._x[: 2 * n].reshape(n, 2).copy()
+        return self._xv()[: 2 * n].reshape(n, 2).copy()
 
     @property
     def f_W(self) -> np.ndarray:
@@ -137,7 +159,7 @@ class ForceSolution:
             n = len(self.contacts)
             if not self.feasible:
                 return np.full((n, 2), np.nan)
-            f = self._x[: 2 * n].reshape(n, 2)
+            f = self._xv()[: 2 * n].reshape(n, 2)
             N = np.array([c.n_W for c in self.contacts]).reshape(n, 2)
             T = np.stack([-N[:, 1], N[:, 0]], axis=1)
             self._f_W = f[:, :1] * N + f[:, 1:] * T
@@ -147,13 +169,13 @@ class ForceSolution:
     def k(self) -> float | None:
         if not self._motion:
             return None
-        return float(self._x[2 * len(self.contacts)]) if self.feasible else math.nan
+        return float(self._xv()[2 * len(self.contacts)]) if self.feasible else math.nan
 
     @property
     def cost(self) -> float:
         if not self.feasible:
             return math.nan
-        f = self._x[: 2 * len(self.contacts)]
+        f = self._xv()[: 2 * len(self.contacts)]
         return float(f @ f)
 
     def force(self, name: str) -> np.ndarray:
@@ -169,5 +191,5 @@ class ForceSolution:
         joined = f"{self._note}; {note}" if self._note else note
         return ForceSolution(
             self.feasible, self.status, self.contacts, self._x, self._motion, res,
-            self.solver_status, self.solve_time_s, joined,
+            self.solver_status, self.solve_time_s, joined, self._exact,
         )  # fmt: skip

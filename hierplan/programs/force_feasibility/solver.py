@@ -113,11 +113,15 @@ class ForceFeasibilitySolver:
         if L is None:
             L = self._layout(keys, motion, max_force is not None, contacts)
         cs = tuple(contacts)
-        L.set_data(cs, mass * gravity, cx, cy, max_force, d, km)
-        sol = L.solve(cs)
+        data = (mass * gravity, cx, cy, max_force, d, km)
+        L.set_data(cs, *data)
+        sol = L.solve_fast(cs)
+        if sol.feasible:
+            sol._exact = L.exact_solver(cs, data)
         self.programs_solved += 1
         self.clarabel_time_s += sol.solve_time_s
         if self.diagnose and sol.status == "infeasible":
+            L.sync_drake()
             h = program_from_layout(L, cs, mass, gravity, (cx, cy), max_force, d, km)
             sol = sol.with_note(diagnose_infeasibility(h))
         self.total_time_s += time.perf_counter() - t0

@@ -39,6 +39,8 @@ from hierplan.programs.force_feasibility import (
     static_stability,
     stored_contact_modes,
 )
+from hierplan.programs.force_feasibility.layout import Layout, Pattern
+from hierplan.programs.force_feasibility.program import check_scalars, pattern_keys
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 M, G = 1.0, 9.81
@@ -773,6 +775,11 @@ def test_property_motion_solutions_pass_checker(case, direction):
 @PROPERTY_SETTINGS
 @given(st.lists(contact_sets(motion=True), min_size=2, max_size=4))
 def test_property_cached_equals_fresh(cases):
+    """The cached solver, one Clarabel solver per pattern whose data each program replaces,
+    decides every program as a freshly built one: feasible or not alike, with the same forces.
+    Clarabel keeps the scaling of a pattern's first program for the later ones, so on an
+    ill-conditioned draw (a normal 1e-5 off the needed direction) one of two infeasible
+    answers may be Clarabel giving up rather than a certificate."""
     solver = ForceFeasibilitySolver()
     for i, (contacts, mass, p_WCm, max_force) in enumerate(cases):
         if i % 2:
@@ -782,7 +789,50 @@ def test_property_cached_equals_fresh(cases):
         else:
             a = solver.stabilize(contacts, mass, G, p_WCm, max_force)
             b = solve(build_stabilization_program(contacts, mass, G, p_WCm, max_force), False)
-        assert a.status == b.status
+        assert a.feasible == b.feasible
+        assert a.status == b.status or "numerical_failure" in (a.status, b.status)
         if a.feasible:
-            np.testing.assert_allclose(a.f_W, b.f_W, atol=1e-6)
+            assert np.array_equal(a.f_W, b.f_W)
     assert solver.programs_solved == len(cases)
+
+
+@PROPERTY_SETTINGS
+@given(
+    contact_sets(motion=True),
+    st.booleans(),
+    st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)),
+)
+def test_property_fast_path_answers_as_drake_clarabel(case, motion, direction):
+    """The cached solver's fast path (Clarabel called directly on the program's data) answers
+    as Drake's Clarabel solve of the same program: the same status (feasible, infeasible or
+    failed), feasible forces that pass the checker and agree within Clarabel's tolerances; the
+    forces a cached solution reports are those of the Drake solve, bit for bit."""
+    contacts, mass, p_WCm, max_force = case
+    d = np.array(direction) if motion else None
+    if motion and not np.any(d != 0.0):
+        d = np.array([1.0, 0.0, 0.0])
+    keys = pattern_keys(contacts)
+    k_min = check_scalars(mass, G, max_force, motion, None)
+    bounded = max_force is not None and any(fg for fg, _ in keys)
+    L = Layout(Pattern(keys, motion, bounded), [c.name for c in contacts])
+    cs = tuple(contacts)
+    dd = None if d is None else tuple(d.tolist())
+    L.set_data(cs, mass * G, p_WCm[0], p_WCm[1], max_force, dd, k_min)
+    fast = L.solve_fast(cs)
+    L.sync_drake()
+    ref = L.solve(cs)
+    assert fast.status == ref.status
+    _assert_sound(fast, contacts, mass, p_WCm, max_force, d, k_min or 0.0)
+    if fast.feasible:
+        scale = max(1.0, float(np.max(np.abs(ref.f_W))))
+        np.testing.assert_allclose(fast.f_W, ref.f_W, atol=1e-5 * scale)
+    solver = ForceFeasibilitySolver()
+    if motion:
+        a = solver.move(contacts, mass, G, p_WCm, max_force, d)
+        b = solve(build_motion_program(contacts, mass, G, p_WCm, max_force, d), False)
+    else:
+        a = solver.stabilize(contacts, mass, G, p_WCm, max_force)
+        b = solve(build_stabilization_program(contacts, mass, G, p_WCm, max_force), False)
+    assert a.status == b.status == ref.status
+    if a.feasible:
+        assert np.array_equal(a.f_W, b.f_W) and a.k == b.k and a.cost == b.cost

@@ -32,9 +32,13 @@ from hierplan.planners.robot_contact import (
     FINGER_RADIUS,
     Budget,
     Context,
+    RobotContactGraph,
     RobotContactStatus,
     accessible_points,
+    add_pose_nodes,
+    add_transfer_edges,
     fewest_steps_path,
+    finger_count,
     finger_support,
     force_key,
     is_force_closure,
@@ -42,9 +46,14 @@ from hierplan.planners.robot_contact import (
     polar_directions,
     robot_contact_points,
     robot_contact_space,
+    step_cost,
+    transfer_setup,
+    verified_path,
 )
+from hierplan.planners.robot_contact.graph import arrangements
 from hierplan.programs.force_feasibility import (
     ForceContact,
+    ForceFeasibilitySolver,
     build_motion_program,
     build_stabilization_program,
     environment_force_contacts,
@@ -392,6 +401,108 @@ def test_transit_edges_follow_the_paper_rule(tumble):
     assert r.counts.transit_edges * 2 == sum(
         1 for *_, d in G.edges(data=True) if d["kind"] == "transit"
     )
+
+
+@pytest.mark.parametrize("fingers, count", [(2, 12), (3, 6)])
+def test_compact_graph_is_the_networkx_graph_and_searched_alike(tumble, fingers, count):
+    """The RCG kept compactly (node numbers, edge arrays) is the networkx graph it converts to
+    (same nodes in the same order, same edges), and its own search returns the path networkx's
+    Dijkstra returns on that graph, for the finger count and for node costs that leave many
+    ties, to every node and to the goal; reachability agrees too (the paper's ranking: no
+    margins)."""
+    sc = replace(tumble, robot=replace(tumble.robot, fingers=fingers))
+    poses, motions = tumble_path(sc, 3)
+    r = plan_robot_contacts(
+        sc, poses, motions, surface_discretization=count, margins=Margins.none()
+    )
+    assert r
+    C, H = r.rcg, r.graph
+    assert list(C.labels()) == list(H.nodes) and C.number_of_nodes() == r.counts.nodes
+    assert C.number_of_edges() == H.number_of_edges()
+    assert all(C.node_id(v) == i for i, v in enumerate(H.nodes))
+    assert (0, (0,) * fingers) not in C and (len(poses), (None,) * fingers) not in C
+    start, goal = (0, (None,) * fingers), (len(poses) - 1, (None,) * fingers)
+    costs = [
+        finger_count,
+        lambda v: sum(p for p in v[1] if p is not None) % 3,
+        lambda v: 0.5 * ((v[0] + (v[1][0] or 0)) % 2),
+    ]
+    targets = [*list(H.nodes)[:: max(1, len(H) // 40)], goal]
+    for cost in costs:
+        for target in targets:
+            assert C.fewest_steps_path(start, target, cost) == fewest_steps_path(
+                H, start, target, cost
+            )
+    assert [(s.pose_index, s.finger_points) for s in r.steps] == fewest_steps_path(
+        H, start, goal, finger_count
+    )
+    assert C.descendants(start) == nx.descendants(H, start)
+    assert C.farthest_pose(start) == len(poses) - 1
+
+
+def _built_graph(sc: Scenario, count: int, margins: Margins) -> tuple:
+    """The RCG of ``tumble_path(sc, 3)`` built as the stage builds it, with its context."""
+    poses, motions = tumble_path(sc, 3)
+    points = robot_contact_points(sc.object.polygon, count)
+    solver = ForceFeasibilitySolver()
+    ctx = Context(sc, points, FINGER_RADIUS, solver, Budget(60.0), margins)
+    n = sc.robot.fingers
+    G = RobotContactGraph(n)
+    counts = {"transit": 0, "transfer": 0}
+    pds, transfers = [], []
+    for j, pn in enumerate(poses):
+        pd = ctx.pose_data(j, pn.pose, pn.state)
+        ctx.classify(pd, n)
+        pds.append(pd)
+        add_pose_nodes(G, pd, n, counts)
+    for j, m in enumerate(motions):
+        tr = transfer_setup(ctx, j, pds[j], m)
+        transfers.append(tr)
+        add_transfer_edges(ctx, G, tr, pds[j], pds[j + 1], n, counts)
+    return ctx, G, pds, transfers
+
+
+@pytest.mark.parametrize("fingers, count", [(2, 12), (3, 6)])
+def test_compact_graph_ranks_and_removes_as_networkx(tumble, fingers, count):
+    """With edge costs (the robustness ranking of the margins, and a tie-heavy one) the
+    compact RCG's search returns networkx's Dijkstra path on the labelled graph, to many nodes
+    and to the goal; the path the stage's search takes (``verified_path``) is that path; and
+    removing transfer edges from both graphs leaves them equal and searched alike."""
+    sc = replace(tumble, robot=replace(tumble.robot, fingers=fingers))
+    ctx, C, pds, transfers = _built_graph(sc, count, Margins(0.2, 0.2, 0.05, 1))
+    H = C.to_networkx()
+    n = fingers
+    start, goal = (0, (None,) * n), (len(pds) - 1, (None,) * n)
+    costs = [
+        step_cost(ctx, pds, transfers),
+        lambda u, v, d: 0.5 * (d["kind"] == "transfer") * ((v[1][0] or 0) % 2),
+    ]
+    targets = [*list(H.nodes)[:: max(1, len(H) // 30)], goal]
+    for cost in costs:
+        for target in targets:
+            assert fewest_steps_path(C, start, target, finger_count, cost) == fewest_steps_path(
+                H, start, target, finger_count, cost
+            )
+    path = verified_path(ctx, C, start, goal, pds, transfers)
+    assert path is not None
+    assert path == fewest_steps_path(H, start, goal, finger_count, costs[0])
+    # remove the path's first transfer (every arrangement of its finger set) from both
+    u, v = next((u, v) for u, v in itertools.pairwise(path) if u[0] != v[0])
+    fs = tuple(sorted(p for p in v[1] if p is not None))
+    gone = [((u[0], c), (v[0], c)) for c in arrangements(fs, n)]
+    assert all(C.has_edge(a, b) for a, b in gone)
+    C.remove_edges_from([*gone, (start, goal)])  # not an edge: ignored, as by networkx
+    H.remove_edges_from(gone)
+    assert not any(C.has_edge(a, b) for a, b in gone)
+    K = C.to_networkx()
+    assert list(K.edges(data=True)) == list(H.edges(data=True))
+    assert C.number_of_edges() == H.number_of_edges()
+    assert C.descendants(start) == nx.descendants(H, start)
+    for target in targets:
+        assert fewest_steps_path(C, start, target, finger_count, costs[0]) == fewest_steps_path(
+            H, start, target, finger_count, costs[0]
+        )
+    assert C.has_transfer(u[0], v[0]) == any(a[0] == u[0] and b[0] == v[0] for a, b in H.edges)
 
 
 @pytest.mark.parametrize("margins", MARGINS, ids=["none", "margins"])

@@ -11,7 +11,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -69,8 +69,13 @@ def polar_directions(G: np.ndarray) -> np.ndarray:
     cands = [_BASE_DIRECTIONS]
     if len(G):
         cands.append(-G)
-        i, j = np.triu_indices(len(G), 1)
-        X = np.cross(G[i], G[j])
+        i, j = _pairs(len(G))
+        a, b = G[i], G[j]
+        # np.cross, written out (the same products and differences, far cheaper for 3-D rows).
+        X = np.empty((len(i), 3))
+        X[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+        X[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+        X[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
         cands += [X, -X]
     L = np.vstack(cands)
     norms = np.linalg.norm(L, axis=1)
@@ -78,7 +83,22 @@ def polar_directions(G: np.ndarray) -> np.ndarray:
     if len(G):
         scale = float(np.max(np.linalg.norm(G, axis=1)))
         L = L[np.all(L @ G.T <= 1e-12 * scale, axis=1)]
-    return np.unique(np.round(L, 12), axis=0)
+    # The distinct rounded rows (np.unique's, in the order first met: the bounds use them as
+    # a set).
+    Lr = np.round(L, 12)
+    rows = list(dict.fromkeys(map(tuple, Lr.tolist())))
+    return np.array(rows, dtype=float).reshape(-1, 3)
+
+
+_PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _pairs(m: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(m, 1)``, remembered."""
+    p = _PAIRS.get(m)
+    if p is None:
+        p = _PAIRS[m] = np.triu_indices(m, 1)
+    return p
 
 
 def finger_support(
@@ -120,14 +140,36 @@ class Bound:
 
     h: np.ndarray
     rhs: np.ndarray
+    _pair: list = field(default_factory=list, init=False, repr=False)  # [asks, table]
 
     def refutes(self, fs: FingerSet) -> bool:
         if not len(self.rhs):
             return False
         if not fs:
-            return bool(np.any(self.rhs > 0.0))
+            return bool((self.rhs > 0.0).any())
+        if len(fs) == 1:
+            return bool((self.h[:, fs[0]] < self.rhs).any())
         if len(fs) == 2:
-            total = self.h[:, fs[0]] + self.h[:, fs[1]]
-        else:
-            total = self.h[:, list(fs)].sum(axis=1)
-        return bool(np.any(total < self.rhs))
+            return self._pair_refuted(fs[0], fs[1])
+        total = self.h[:, list(fs)].sum(axis=1)
+        return bool((total < self.rhs).any())
+
+    def _pair_refuted(self, a: int, b: int) -> bool:
+        """``any(h[:, a] + h[:, b] < rhs)``; after a few questions, every pair's answer at
+        once (the same sums), then looked up."""
+        p = self._pair
+        if not p:
+            m, n = self.h.shape
+            p += [n if m * n * n <= _PAIR_TABLE_MAX else -1, None]
+        if p[1] is None:
+            p[0] -= 1
+            if p[0] != 0:
+                return bool((self.h[:, a] + self.h[:, b] < self.rhs).any())
+            h, r = self.h, self.rhs[:, None, None]
+            p[1] = ((h[:, :, None] + h[:, None, :]) < r).any(axis=0).tolist()
+        return p[1][a][b]
+
+
+_PAIR_TABLE_MAX = 4_000_000
+"""Largest ``directions x points^2`` for which a bound tabulates every pair; it does so after
+as many pair questions as it has points."""

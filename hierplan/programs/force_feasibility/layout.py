@@ -136,11 +136,13 @@ class Layout:
         self.mg = 0.0
         self._clarabel: tuple | None = None
         self._persistent: clarabel.DefaultSolver | None = None
-        self._build_program(names)
+        self._b_dirty = True  # bc changed since the persistent solver last had it
+        self._names = list(names)
+        self.prog: MathematicalProgram | None = None  # built by ensure_program
 
     def _clarabel_problem(self) -> tuple:
-        """``(P, q, A, rows, cols, cones)`` of the direct Clarabel form (built once): ``A`` has
-        a fixed sparsity pattern whose values are ``M[rows, cols]``."""
+        """``(P, q, A, flat, cones)`` of the direct Clarabel form (built once): ``A`` has a
+        fixed sparsity pattern whose values are ``M.take(flat)``."""
         if self._clarabel is None:
             n, nv, nb, ns, nk = self.n, self.nv, self.nb, self.ns, self.nk
             M = self.M
@@ -175,8 +177,13 @@ class Layout:
             diag = np.arange(2 * n)
             pptr = np.concatenate([np.arange(2 * n + 1), np.full(nv - 2 * n, 2 * n)])
             P = sp.csc_matrix((np.full(2 * n, 2.0), diag, pptr), shape=(nv, nv))
-            self._clarabel = (P, np.zeros(nv), A, rows, cols, cones)
+            self._clarabel = (P, np.zeros(nv), A, rows * nv + cols, cones)
         return self._clarabel
+
+    def ensure_program(self) -> None:
+        """Builds the Drake program (once; the fast path does not need it)."""
+        if self.prog is None:
+            self._build_program(self._names)
 
     def _build_program(self, names: Sequence[str]) -> None:
         pattern, n = self.pattern, self.n
@@ -254,7 +261,9 @@ class Layout:
             np.matmul(Tc, self.W, out=self.E2n)
         if d is not None:
             self.kcol[:] = (-d[0], -d[1], -d[2])
-        self.b[1] = self.mg = mg
+        if mg != self.mg:
+            self.b[1] = self.mg = mg
+            self._b_dirty = True
         if self.nk:
             m = tuple([contacts[i]._fric[0] for i in self.stick_list])
             if m != self.mu_stick:
@@ -268,12 +277,15 @@ class Layout:
         if self.bounded and max_force != self.max_force:
             self.bc[self.nb + int(self.k_bounded) :: 3] = max_force
             self.max_force = max_force
+            self._b_dirty = True
         if self.k_bounded and k_min != self.k_min:
             self.bc[self.nb] = -k_min  # type: ignore[operator]
             self.k_min = k_min
+            self._b_dirty = True
 
     def sync_drake(self) -> None:
         """Gives the data of the last :meth:`set_data` to the Drake program's bindings."""
+        self.ensure_program()
         if self.nv:
             self.eq_eval.UpdateCoefficients(self.E, self.e)
         if self.nk:
@@ -336,6 +348,7 @@ class Layout:
         the data of the last :meth:`sync_drake`)."""
         if not self.nv:
             return self._empty(contacts)
+        self.ensure_program()
         return self.finish(_SOLVER.Solve(self.prog, None, None), contacts)
 
     def solve_fast(self, contacts: tuple[ForceContact, ...]) -> ForceSolution:
@@ -348,14 +361,17 @@ class Layout:
         """
         if not self.nv:
             return self._empty(contacts)
-        P, q, A, rows, cols, cones = self._clarabel_problem()
-        data = self.M[rows, cols]
+        P, q, A, flat, cones = self._clarabel_problem()
+        data = self.M.take(flat)
         solver = self._persistent
         if solver is None:
             A.data[:] = data
             solver = self._persistent = clarabel.DefaultSolver(P, q, A, self.bc, cones, _SETTINGS)
-        else:
+        elif self._b_dirty:
             solver.update(A=data, b=self.bc)
+        else:
+            solver.update(A=data)
+        self._b_dirty = False
         t0 = time.perf_counter()
         out = solver.solve()
         solve_time = time.perf_counter() - t0

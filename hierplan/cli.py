@@ -441,8 +441,13 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------------------------- main
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every registered subcommand."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser with every registered subcommand.
+
+    With ``only`` (a command's name), only that subcommand gets its arguments (the others are
+    listed with their help): building a command's arguments may import its modules, and a run
+    of one command needs no other's.
+    """
     from hierplan import __version__
 
     parser = argparse.ArgumentParser(
@@ -454,14 +459,17 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     for c in COMMANDS.values():
         p = sub.add_parser(c.name, help=c.help, description=c.help)
-        c.arguments(p)
+        if only is None or c.name == only:
+            c.arguments(p)
         p.set_defaults(_run=c.run)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line ``argv`` (default: ``sys.argv[1:]``) and returns the exit code."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    first = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(first if first in COMMANDS else None)
     args = parser.parse_args(argv)
     if getattr(args, "_run", None) is None:
         parser.print_help(sys.stderr)

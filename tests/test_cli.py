@@ -123,6 +123,25 @@ def test_fast_commands_import_neither_drake_all_nor_matplotlib():
     assert r.stdout.strip().splitlines()[-1] == "0 []", r.stderr
 
 
+def test_commands_import_only_what_they_use():
+    """No work at import time: importing the command imports no third-party library, and
+    validating a scenario (start and goal checked for static stability) needs neither Drake
+    nor networkx, nor any other command's modules."""
+    code = (
+        "import sys\n"
+        "import hierplan.cli\n"
+        "libs = ('numpy', 'scipy', 'pydrake', 'networkx', 'rich', 'yaml', 'pymunk', 'clarabel')\n"
+        "print([m for m in libs if m in sys.modules])\n"
+        f"rc = hierplan.cli.main(['validate', {str(MODELS / 'tumble.yaml')!r}])\n"
+        "other = ('pydrake', 'networkx', 'hierplan.bench', 'hierplan.execution', 'hierplan.viz',"
+        " 'hierplan.planners.combined')\n"
+        "print(rc, [m for m in other if m in sys.modules])\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    lines = r.stdout.strip().splitlines()
+    assert lines[0] == "[]" and lines[-1] == "0 []", r.stdout + r.stderr
+
+
 @pytest.fixture
 def extra_command():
     """Registers a throw-away subcommand for the test and removes it afterwards."""

@@ -58,8 +58,6 @@ def plan(
     Raises:
         ValueError: for an unknown planner or out-of-range parameters.
     """
-    from hierplan.planners.combined import plan_combined
-    from hierplan.planners.hierarchical import plan_hierarchical
     from hierplan.planners.object_contact import SEARCHES
 
     if planner not in PLANNERS:
@@ -72,6 +70,8 @@ def plan(
         scenario, seed, poses_per_state, surface_discretization, time_limit_s, margin
     )
     if planner == "combined":
+        from hierplan.planners.combined import plan_combined
+
         return plan_combined(
             scenario,
             contact_path=contact_path,
@@ -79,6 +79,8 @@ def plan(
             backtracking=backtracking,
             contact_search=contact_search,
         )
+    from hierplan.planners.hierarchical import plan_hierarchical
+
     return plan_hierarchical(
         scenario,
         contact_path=contact_path,

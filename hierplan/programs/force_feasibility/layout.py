@@ -5,7 +5,8 @@ mode; motion or not; finger bounds or not). :class:`Layout` is one Drake
 :class:`MathematicalProgram` of a pattern with its index arrays, preallocated coefficient
 matrices and binding evaluators: new data costs a few array writes and one
 ``UpdateCoefficients`` per binding (:meth:`Layout.sync_drake`). It solves with Drake's
-:class:`ClarabelSolver` (one instance, shared by every layout) and decodes the answer into a
+:class:`ClarabelSolver` (one instance, shared by every layout, made when first needed: pydrake
+is imported only then) and decodes the answer into a
 :class:`~hierplan.programs.force_feasibility.solution.ForceSolution` with its residual checks.
 Both the one-off builders (:mod:`.program`) and the cached solver (:mod:`.solver`) use it.
 
@@ -22,17 +23,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import clarabel
 import numpy as np
 import scipy.sparse as sp
-from pydrake.solvers import (
-    Binding,
-    ClarabelSolver,
-    MathematicalProgram,
-    MathematicalProgramResult,
-)
+
+if TYPE_CHECKING:
+    from pydrake.solvers import Binding, MathematicalProgram, MathematicalProgramResult
 
 from hierplan.programs.force_feasibility.contacts import ForceContact
 from hierplan.programs.force_feasibility.solution import (
@@ -44,7 +42,7 @@ from hierplan.programs.force_feasibility.solution import (
 
 _ROLES = ("equilibrium", "friction", "unilateral", "sliding", "finger_bound", "k_min")
 _INFEASIBLE = ("PrimalInfeasible", "AlmostPrimalInfeasible")
-_SOLVER = ClarabelSolver()
+_DRAKE: list = []  # Drake's ClarabelSolver, made (and pydrake imported) on first use
 _SETTINGS = clarabel.DefaultSettings()
 _SETTINGS.verbose = False
 _SETTINGS.presolve_enable = False  # removes only rows with infinite bounds (there are none); off,
@@ -186,6 +184,8 @@ class Layout:
             self._build_program(self._names)
 
     def _build_program(self, names: Sequence[str]) -> None:
+        from pydrake.solvers import MathematicalProgram
+
         pattern, n = self.pattern, self.n
         prog = MathematicalProgram()
         # One vector, so that the decision-variable order is (f_n_0, f_t_0, f_n_1, ..., k).
@@ -349,7 +349,11 @@ class Layout:
         if not self.nv:
             return self._empty(contacts)
         self.ensure_program()
-        return self.finish(_SOLVER.Solve(self.prog, None, None), contacts)
+        if not _DRAKE:
+            from pydrake.solvers import ClarabelSolver
+
+            _DRAKE.append(ClarabelSolver())
+        return self.finish(_DRAKE[0].Solve(self.prog, None, None), contacts)
 
     def solve_fast(self, contacts: tuple[ForceContact, ...]) -> ForceSolution:
         """Solves the data of the last :meth:`set_data` with Clarabel directly.

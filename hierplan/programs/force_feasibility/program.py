@@ -24,17 +24,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from pydrake.solvers import (
-    Binding,
-    MathematicalProgram,
-    MathematicalProgramResult,
-)
 
 from hierplan.programs.force_feasibility.contacts import ForceContact
 from hierplan.programs.force_feasibility.layout import Layout, Pattern
 from hierplan.programs.force_feasibility.solution import ForceSolution
+
+if TYPE_CHECKING:
+    from pydrake.solvers import Binding, MathematicalProgram, MathematicalProgramResult
 
 K_MIN_FRACTION = 1e-3
 """Default ``k_min`` of eq. (3) as a fraction of the weight ``m g``."""

@@ -15,6 +15,7 @@ from hierplan.programs.force_feasibility.contacts import environment_force_conta
 from hierplan.programs.force_feasibility.diagnosis import solve
 from hierplan.programs.force_feasibility.program import build_stabilization_program
 from hierplan.programs.force_feasibility.solution import ForceSolution
+from hierplan.programs.force_feasibility.solver import ForceFeasibilitySolver
 
 if TYPE_CHECKING:
     from hierplan.contacts import ContactState
@@ -35,5 +36,10 @@ def static_stability(scenario: Scenario, X_WO: Pose, state: ContactState) -> For
 
 
 def is_statically_stable(scenario: Scenario, X_WO: Pose, state: ContactState) -> bool:
-    """Whether environment contacts alone can hold the object at ``X_WO`` against gravity."""
-    return static_stability(scenario, X_WO, state).feasible
+    """Whether environment contacts alone can hold the object at ``X_WO`` against gravity:
+    the program of :func:`static_stability`, decided by the cached solver's fast path (no Drake
+    program is built, so loading a scenario does not import pydrake)."""
+    contacts = environment_force_contacts(scenario, X_WO, state)
+    X = np.asarray(X_WO, dtype=float)
+    solver = ForceFeasibilitySolver()
+    return solver.stabilize(contacts, scenario.object.mass, scenario.gravity, X[:2], None).feasible

@@ -52,8 +52,15 @@ class Motion:
         A translation gives the unit vector of the centre-of-mass offset and ``dtheta = 0``; a
         rotation gives the centre-of-mass velocity for a unit angular rate of the motion's sign,
         ``omega x (p_WO - pivot)``, and ``dtheta = sign(omega)``. A prehensile move gives the
-        normalised ``(dx, dy, dtheta)`` offset.
+        normalised ``(dx, dy, dtheta)`` offset. (Computed once; each read gets its own copy.)
         """
+        d = self.__dict__.get("_direction")
+        if d is None:
+            d = self._direction()
+            self.__dict__["_direction"] = d
+        return d.copy()
+
+    def _direction(self) -> np.ndarray:
         d = np.asarray(self.X_end, dtype=float) - np.asarray(self.X_start, dtype=float)
         if self.type == "translation":
             n = float(np.hypot(d[0], d[1]))

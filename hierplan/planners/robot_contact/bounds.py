@@ -36,6 +36,9 @@ def _base_directions(count: int = 512) -> np.ndarray:
 
 
 _BASE_DIRECTIONS = _base_directions()
+_BASE_UNIT = _BASE_DIRECTIONS / np.linalg.norm(_BASE_DIRECTIONS, axis=1)[:, None]
+"""The base directions as :func:`polar_directions` normalises them (they are unit already; this
+is that division, done once)."""
 
 
 def wrench_generators(contacts: Sequence[ForceContact], p_WCm: np.ndarray, R: float) -> np.ndarray:
@@ -66,7 +69,7 @@ def polar_directions(G: np.ndarray) -> np.ndarray:
     pass.
     Any such ``lam`` bounds the environment's contribution: ``lam . w_env <= 0``.
     """
-    cands = [_BASE_DIRECTIONS]
+    cands = []
     if len(G):
         cands.append(-G)
         i, j = _pairs(len(G))
@@ -77,9 +80,12 @@ def polar_directions(G: np.ndarray) -> np.ndarray:
         X[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
         X[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
         cands += [X, -X]
-    L = np.vstack(cands)
-    norms = np.linalg.norm(L, axis=1)
-    L = L[norms > 1e-12] / norms[norms > 1e-12, None]
+    if cands:
+        L = np.vstack(cands)
+        norms = np.linalg.norm(L, axis=1)
+        L = np.vstack([_BASE_UNIT, L[norms > 1e-12] / norms[norms > 1e-12, None]])
+    else:
+        L = _BASE_UNIT
     if len(G):
         scale = float(np.max(np.linalg.norm(G, axis=1)))
         L = L[np.all(L @ G.T <= 1e-12 * scale, axis=1)]

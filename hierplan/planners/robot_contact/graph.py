@@ -155,6 +155,58 @@ def _transit_ids_2(blocks: dict[FingerSet, int]) -> list[int]:
     return out
 
 
+_VECTOR_BLOCKS = 200
+"""Finger sets of a pose above which its transits are listed with numpy (same pairs)."""
+
+
+def _transit_ids_2_array(blocks: dict[FingerSet, int]) -> np.ndarray:
+    """:func:`_transit_ids_2` with numpy: the same pairs in the same order.
+
+    Every block contributes a row of 32 slots, groups of four (two directed pairs) in the order
+    the loop emits them, each group kept or dropped as the loop would; the kept groups, read
+    row by row, are the loop's output.
+    """
+    if not blocks:
+        return np.zeros(0, dtype=np.int64)
+    sets = list(blocks)
+    start = np.fromiter(blocks.values(), dtype=np.int64, count=len(sets))
+    size = np.fromiter((len(fs) for fs in sets), dtype=np.int64, count=len(sets))
+    top = max((p for fs in sets for p in fs), default=-1)
+    single = np.full(top + 2, -1, dtype=np.int64)  # point -> first node of its 1-set
+    for fs, s in blocks.items():
+        if len(fs) == 1:
+            single[fs[0]] = s
+    none = blocks.get(())
+    nn = -1 if none is None else none
+    rows = np.full((len(sets), 8, 4), -1, dtype=np.int64)
+    keep = np.zeros((len(sets), 8), dtype=bool)
+    one = size == 1
+    if none is not None:
+        s1 = start[one]
+        rows[one, 0] = np.stack([s1, np.full_like(s1, nn), np.full_like(s1, nn), s1], axis=1)
+        rows[one, 1] = np.stack([s1 + 1, np.full_like(s1, nn), np.full_like(s1, nn), s1 + 1], 1)
+        keep[one, :2] = True
+    two = np.flatnonzero(size == 2)
+    if len(two):
+        a = np.array([sets[i][0] for i in two], dtype=np.int64)
+        b = np.array([sets[i][1] for i in two], dtype=np.int64)
+        sa, sb = single[a], single[b]
+        s2 = start[two]
+        for half, (u, ua, ub) in enumerate(
+            ((s2, sa, np.where(sb >= 0, sb + 1, -1)), (s2 + 1, sb, np.where(sa >= 0, sa + 1, -1)))
+        ):
+            g = 4 * half
+            rows[two, g] = np.stack([u, ua, ua, u], axis=1)
+            rows[two, g + 1] = np.stack([u, ub, ub, u], axis=1)
+            rows[two, g + 2] = np.stack([ua, ub, ub, ua], axis=1)
+            rows[two, g + 3] = np.stack([u, np.full_like(u, nn), np.full_like(u, nn), u], axis=1)
+            keep[two, g] = ua >= 0
+            keep[two, g + 1] = ub >= 0
+            keep[two, g + 2] = (ua >= 0) & (ub >= 0)
+            keep[two, g + 3] = none is not None
+    return rows[keep].reshape(-1)
+
+
 class RobotContactGraph:
     """The RCG of one run, compact (module docstring): nodes numbered, edges as integers.
 
@@ -214,10 +266,14 @@ class RobotContactGraph:
         self._pose_index.append(j)
         self._pose_start.append(first)
         e0 = len(self._src)
-        if self.fingers == 2:
-            flat = _transit_ids_2(blocks)
-            self._src.extend(flat[0::2])
-            self._dst.extend(flat[1::2])
+        if self.fingers == 2 and len(blocks) > _VECTOR_BLOCKS:
+            flat = _transit_ids_2_array(blocks)
+            self._src.frombytes(flat[0::2].tobytes())
+            self._dst.frombytes(flat[1::2].tobytes())
+        elif self.fingers == 2:
+            pairs = _transit_ids_2(blocks)
+            self._src.extend(pairs[0::2])
+            self._dst.extend(pairs[1::2])
         elif blocks:
             labels = [c for fs in blocks for c in arrangements(fs, self.fingers)]
             ids = {c: first + i for i, c in enumerate(labels)}
@@ -239,11 +295,19 @@ class RobotContactGraph:
         )
         ba, bb = self._blocks[a.index], self._blocks[b.index]
         e0 = len(self._src)
+        src, dst, size = [], [], []
         for fs in common:
             if transfer_feasible(ctx, tr, a, fs):
-                m, s, t = self._size(len(fs)), ba[fs], bb[fs]
-                self._src.extend(range(s, s + m))
-                self._dst.extend(range(t, t + m))
+                src.append(ba[fs])
+                dst.append(bb[fs])
+                size.append(len(fs))
+        if size:
+            # Each set's block of arrangements, in order: starts repeated, plus 0, 1, ...
+            m = np.array([self._size(k) for k in range(self.fingers + 1)])[size]
+            first = np.repeat(np.cumsum(m) - m, m)
+            step = np.arange(int(m.sum())) - first
+            self._src.frombytes((np.repeat(np.array(src), m) + step).astype(np.int64).tobytes())
+            self._dst.frombytes((np.repeat(np.array(dst), m) + step).astype(np.int64).tobytes())
         e1 = len(self._src)
         self.transfer_edges += e1 - e0
         self._ops.append(("transfer", tr.index, e0, e1))

@@ -70,11 +70,13 @@ class ForceContact:
     def __post_init__(self) -> None:
         p = np.asarray(self.p_W, dtype=float).reshape(-1)
         n = np.asarray(self.n_W, dtype=float).reshape(-1)
-        if p.shape != (2,) or not np.all(np.isfinite(p)):
+        px, py = p.tolist() if p.shape == (2,) else (math.nan, math.nan)
+        if not (math.isfinite(px) and math.isfinite(py)):
             raise ValueError(
                 f"contact {self.name!r}: p_W must be 2 finite numbers, got {self.p_W!r}"
             )
-        norm = math.hypot(n[0], n[1]) if n.shape == (2,) else float("nan")
+        n0, n1 = n.tolist() if n.shape == (2,) else (math.nan, math.nan)
+        norm = math.hypot(n0, n1)
         if not abs(norm - 1.0) <= NORMAL_UNIT_TOL:
             raise ValueError(
                 f"contact {self.name!r}: n_W must be a unit 2-vector, got {self.n_W!r}"
@@ -88,7 +90,8 @@ class ForceContact:
                 f"contact {self.name!r}: mode must be sticking or sliding, got {self.mode!r} "
                 "(breaking and making contacts are dropped before building a force program)"
             )
-        n = n / norm
+        nx, ny = n0 / norm, n1 / norm
+        n = np.array([nx, ny])
         object.__setattr__(self, "p_W", p)
         object.__setattr__(self, "n_W", n)
         object.__setattr__(self, "mu", float(self.mu))
@@ -108,7 +111,6 @@ class ForceContact:
         # (mu, slide sign) and the wrench about the world origin of a unit normal and a unit
         # tangential force, as the columns (n, t) of a 3 x 2 block: [n_x t_x; n_y t_y; p x n
         # p x t] with p x t = p . n. About a centre c the torque row is p x v - c x v.
-        px, py, nx, ny = float(p[0]), float(p[1]), float(n[0]), float(n[1])
         W0 = np.array([[nx, -ny], [ny, nx], [px * ny - py * nx, px * nx + py * ny]])
         object.__setattr__(self, "_W0", W0)
         object.__setattr__(self, "_fric", (self.mu, self.slide_sign))

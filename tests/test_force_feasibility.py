@@ -836,3 +836,19 @@ def test_property_fast_path_answers_as_drake_clarabel(case, motion, direction):
     assert a.status == b.status == ref.status
     if a.feasible:
         assert np.array_equal(a.f_W, b.f_W) and a.k == b.k and a.cost == b.cost
+
+
+def test_cached_solution_copies_carry_the_drake_forces():
+    """A cached solution whose forces were not read yet pickles (and copies) with the forces
+    of the Drake solve, not with the solve itself."""
+    import copy
+    import pickle
+
+    solver = ForceFeasibilitySolver()
+    finger = finger_contact("finger0", [-HALF_W, 0.1], [1.0, 0.0], 0.2)
+    contacts = [finger, *table_contacts(0.3, "sliding", [1.0, 0.0])]
+    a = solver.move(contacts, M, G, CM, 20.0, [1.0, 0.0, 0.0])
+    ref = solve(build_motion_program(contacts, M, G, CM, 20.0, [1.0, 0.0, 0.0]), False)
+    for b in (pickle.loads(pickle.dumps(a)), copy.deepcopy(a)):
+        assert b.feasible and b.status == ref.status
+        assert np.array_equal(b.f_W, ref.f_W) and b.k == ref.k

@@ -117,6 +117,15 @@ class ForceSolution:
     def __bool__(self) -> bool:
         return self.feasible
 
+    def __getstate__(self) -> dict:
+        self._xv()  # a copy carries the forces, not the solve that gives them
+        return {k: getattr(self, k) for k in self.__slots__ if k != "_exact"}
+
+    def __setstate__(self, state: dict) -> None:
+        for k, v in state.items():
+            object.__setattr__(self, k, v)
+        self._exact = None
+
     def __repr__(self) -> str:
         return (
             f"ForceSolution(status={self.status!r}, names={self.names!r}, k={self.k!r}, "

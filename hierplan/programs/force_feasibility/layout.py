@@ -355,19 +355,24 @@ class Layout:
             _DRAKE.append(ClarabelSolver())
         return self.finish(_DRAKE[0].Solve(self.prog, None, None), contacts)
 
-    def solve_fast(self, contacts: tuple[ForceContact, ...]) -> ForceSolution:
+    def solve_fast(
+        self,
+        contacts: tuple[ForceContact, ...],
+        exact: Callable[[], ForceSolution] | None = None,
+    ) -> ForceSolution:
         """Solves the data of the last :meth:`set_data` with Clarabel directly.
 
         The same program as :meth:`solve` (same rows and cones, ``f^T f`` cost), the same
         status rules and residual checks; the answer differs from Drake's only within
-        Clarabel's tolerances. Feasible answers read their forces from
-        :meth:`exact_solver` when the caller attaches one.
+        Clarabel's tolerances. A feasible answer reads its forces from ``exact`` (e.g.
+        :meth:`exact_solver`) when given.
         """
         if not self.nv:
             return self._empty(contacts)
         P, q, A, flat, cones = self._clarabel_problem()
         data = self.M.take(flat)
         solver = self._persistent
+        t0 = time.perf_counter()
         if solver is None:
             A.data[:] = data
             solver = self._persistent = clarabel.DefaultSolver(P, q, A, self.bc, cones, _SETTINGS)
@@ -376,16 +381,17 @@ class Layout:
         else:
             solver.update(A=data)
         self._b_dirty = False
-        t0 = time.perf_counter()
         out = solver.solve()
-        solve_time = time.perf_counter() - t0
+        solve_time = time.perf_counter() - t0  # Clarabel's own: its setup or update, its solve
         status = str(out.status)
         x = np.array(out.x)
         if status in _ALMOST:
             r = self.residuals(x)
             ok = r[0] <= EQUILIBRIUM_TOL and r[1] <= CONE_TOL and r[2] <= CONE_TOL
             kind: SolutionStatus = "feasible" if ok else "numerical_failure"
-            return ForceSolution(ok, kind, contacts, x, self.motion, r, status, solve_time)
+            return ForceSolution(
+                ok, kind, contacts, x, self.motion, r, status, solve_time, exact=exact
+            )
         kind = "infeasible" if status in _INFEASIBLE else "numerical_failure"
         return ForceSolution(False, kind, contacts, x, self.motion, _NAN3, status, solve_time)
 

@@ -1,8 +1,9 @@
 """The cached force solver of the robot-contact stage (paper IV-C, eqs. (1)-(3)).
 
 :class:`ForceFeasibilitySolver` is the fast path for the many small QPs of the robot-contact
-stage: one cached program per contact pattern, updated in place, and light results whose
-forces are decoded only when read.
+stage: one cached program per contact pattern whose data each program replaces, decided by
+Clarabel called directly, and light results whose forces are read, from the Drake solve of the
+same program, only when they are read.
 """
 
 from __future__ import annotations
@@ -29,15 +30,20 @@ class ForceFeasibilitySolver:
     """Solves many small force programs fast by reusing one program per contact pattern.
 
     The pattern is the sequence of (finger or not, sticking or sliding) over the contacts, plus
-    whether it is a motion program and whether fingers are bounded. A cached program has its
-    binding coefficients overwritten (one ``UpdateCoefficients`` per binding whose data
-    changed) before each solve with Drake's :class:`ClarabelSolver`; answers equal those of a
-    freshly built program. Results are light :class:`ForceSolution` objects (forces decoded
-    when read); the residual checks run only on answers the solver reports solved.
+    whether it is a motion program and whether fingers are bounded. Each pattern has one
+    :class:`~hierplan.programs.force_feasibility.layout.Layout`: a program's data is written
+    into it and given to its Clarabel solver, built for the pattern's first program and
+    updated in place for the next ones (:meth:`Layout.solve_fast`); the residual checks of a
+    freshly built program decide feasibility. Results are light :class:`ForceSolution`
+    objects; a feasible one reports the minimum-norm forces of the Drake solve of its program
+    (:class:`ClarabelSolver`, as a freshly built program), run when they are first read.
+    Nothing is cached between programs but the structure: any data (friction, ``max_force``,
+    ``k_min``, mass) may change from one program to the next.
 
     Attributes:
         programs_solved: number of programs solved.
-        clarabel_time_s: sum of Clarabel's own solve times.
+        clarabel_time_s: Clarabel's own time (its set-up or data update, and its solve) summed
+            over the programs.
         total_time_s: wall time spent in :meth:`stabilize` and :meth:`move`.
         diagnose: whether infeasible answers get a diagnosed reason (a few extra solves each).
     """
@@ -115,9 +121,7 @@ class ForceFeasibilitySolver:
         cs = tuple(contacts)
         data = (mass * gravity, cx, cy, max_force, d, km)
         L.set_data(cs, *data)
-        sol = L.solve_fast(cs)
-        if sol.feasible:
-            sol._exact = L.exact_solver(cs, data)
+        sol = L.solve_fast(cs, L.exact_solver(cs, data))
         self.programs_solved += 1
         self.clarabel_time_s += sol.solve_time_s
         if self.diagnose and sol.status == "infeasible":

@@ -16,8 +16,9 @@ The package, bottom to top (each file imports only files above it in this list):
   without a solve.
 - :mod:`~hierplan.planners.robot_contact.feasibility`: per-pose data, the planner's context and
   budget, :func:`force_key`, stabilisability (eqs. 1-2) and transfer tests (eq. 3).
+- :mod:`~hierplan.planners.robot_contact.graph`: the RCG's nodes, transits and transfers, kept
+  compactly (:class:`RobotContactGraph`), and its networkx search.
 - :mod:`~hierplan.planners.robot_contact.result`: the result, status, step and count types.
-- :mod:`~hierplan.planners.robot_contact.graph`: the RCG's nodes, transits and transfers.
 - :mod:`~hierplan.planners.robot_contact.search`: :func:`plan_robot_contacts`, the search, the
   reasons of failure and the forces of the steps.
 - :mod:`~hierplan.planners.robot_contact.space`: the robot contact space of one pose (Fig. 2).

@@ -374,6 +374,14 @@ class RobotContactGraph:
         b = bisect.bisect_right(self._block_start, v) - 1
         return self.pose_of(v), self._block_set[b]
 
+    def blocks(self) -> tuple[list[int], list[int], list[FingerSet]]:
+        """``(block, pose, fingers)``: each node's block number (its finger set at its pose),
+        and each block's pose index and finger set (sorted points)."""
+        sizes = [self._size(len(fs)) for fs in self._block_set]
+        block = np.repeat(np.arange(len(sizes)), sizes).tolist()
+        pose = [self.pose_of(s) for s in self._block_start]
+        return block, pose, list(self._block_set)
+
     def finger_counts(self) -> np.ndarray:
         """Each node's number of finger contacts, in node order."""
         sizes = [len(fs) for fs in self._block_set]

@@ -361,11 +361,17 @@ def verified_path(
     if ctx.margins.is_none:
         cost = None
     else:
-        of, where = _step_cost_of(ctx, pds, transfers), G.pose_and_set
+        of = _step_cost_of(ctx, pds, transfers)
+        block, pose, sets = G.blocks()
+        seen: dict[tuple[int | None, int], float] = {}  # (motion or None, block) -> cost
 
         def cost(u: int, v: int, d: dict[str, Any]) -> float:
-            j, fs = where(v)
-            return of(j, fs, d)
+            key = (d.get("motion"), block[v])
+            c = seen.get(key)
+            if c is None:
+                b = key[1]
+                c = seen[key] = of(pose[b], sets[b], d)
+            return c
 
     while True:
         path = G.fewest_steps_path(start, goal, None, cost)

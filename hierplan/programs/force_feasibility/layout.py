@@ -4,25 +4,33 @@
 mode; motion or not; finger bounds or not). :class:`Layout` is one Drake
 :class:`MathematicalProgram` of a pattern with its index arrays, preallocated coefficient
 matrices and binding evaluators: new data costs a few array writes and one
-``UpdateCoefficients`` per binding whose data changed. It solves with Drake's
-:class:`ClarabelSolver` (one instance, shared by every layout) and decodes the answer into a
+``UpdateCoefficients`` per binding (:meth:`Layout.sync_drake`). It solves with Drake's
+:class:`ClarabelSolver` (one instance, shared by every layout, made when first needed: pydrake
+is imported only then) and decodes the answer into a
 :class:`~hierplan.programs.force_feasibility.solution.ForceSolution` with its residual checks.
 Both the one-off builders (:mod:`.program`) and the cached solver (:mod:`.solver`) use it.
+
+The cached solver's fast path, :meth:`Layout.solve_fast`, gives the same data to Clarabel
+directly (its Python package: one sparse pattern per layout whose values are rewritten, no
+Drake program to translate), decides feasibility from that answer with the same residual
+checks, and leaves the minimum-norm forces to be read from the Drake solve of the same
+program, run only when they are read (:meth:`Layout.exact_solver`): a plan's forces are
+Drake's, bit for bit, whichever path decided feasibility.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from typing import NamedTuple
+import time
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, NamedTuple
 
+import clarabel
 import numpy as np
-from pydrake.solvers import (
-    Binding,
-    ClarabelSolver,
-    MathematicalProgram,
-    MathematicalProgramResult,
-)
+import scipy.sparse as sp
+
+if TYPE_CHECKING:
+    from pydrake.solvers import Binding, MathematicalProgram, MathematicalProgramResult
 
 from hierplan.programs.force_feasibility.contacts import ForceContact
 from hierplan.programs.force_feasibility.solution import (
@@ -34,7 +42,12 @@ from hierplan.programs.force_feasibility.solution import (
 
 _ROLES = ("equilibrium", "friction", "unilateral", "sliding", "finger_bound", "k_min")
 _INFEASIBLE = ("PrimalInfeasible", "AlmostPrimalInfeasible")
-_SOLVER = ClarabelSolver()
+_DRAKE: list = []  # Drake's ClarabelSolver, made (and pydrake imported) on first use
+_SETTINGS = clarabel.DefaultSettings()
+_SETTINGS.verbose = False
+_SETTINGS.presolve_enable = False  # removes only rows with infinite bounds (there are none); off,
+# Clarabel allows the data of a built solver to be replaced
+_ALMOST = ("Solved", "AlmostSolved")
 
 
 class Pattern(NamedTuple):
@@ -85,8 +98,17 @@ class Layout:
         self.finger_list = self.fingers.tolist()
         ns, nk = len(self.slide), len(self.stick)
         self.ns, self.nk, self.ns3 = ns, nk, 3 + ns
-        self.B = np.zeros((3 + ns + 2 * nk + n, self.nv))
-        self.b = np.zeros(3 + ns + 2 * nk + n)
+        nb = 3 + ns + 2 * nk + n
+        self.nb = nb
+        # Clarabel's A x + s = b, s in K: the rows of B (zero cone, then non-negative), the
+        # k_min row (-k <= -k_min) and a second-order cone (max_force, f_n, f_t) per bounded
+        # finger. B and b are views of the top of M and bc.
+        kb = int(self.k_bounded)
+        nf = len(self.fingers) if self.bounded else 0
+        self.M = np.zeros((nb + kb + 3 * nf, self.nv))
+        self.bc = np.zeros(nb + kb + 3 * nf)
+        self.B = self.M[:nb]
+        self.b = self.bc[:nb]
         self.E = self.B[:3]
         self.e = self.b[:3]
         self.E2n = self.B[:3, : 2 * n]
@@ -110,9 +132,60 @@ class Layout:
         self.max_force: object = UNSET
         self.k_min: object = UNSET
         self.mg = 0.0
-        self._build_program(names)
+        self._clarabel: tuple | None = None
+        self._persistent: clarabel.DefaultSolver | None = None
+        self._b_dirty = True  # bc changed since the persistent solver last had it
+        self._names = list(names)
+        self.prog: MathematicalProgram | None = None  # built by ensure_program
+
+    def _clarabel_problem(self) -> tuple:
+        """``(P, q, A, flat, cones)`` of the direct Clarabel form (built once): ``A`` has a
+        fixed sparsity pattern whose values are ``M.take(flat)``."""
+        if self._clarabel is None:
+            n, nv, nb, ns, nk = self.n, self.nv, self.nb, self.ns, self.nk
+            M = self.M
+            mask = np.zeros(M.shape, dtype=bool)
+            mask[:3, :] = True
+            mask[3 : 3 + ns, :] = M[3 : 3 + ns, :] != 0.0
+            mask[3 : 3 + ns][np.arange(ns), 2 * self.slide] = True
+            fr = slice(3 + ns, 3 + ns + 2 * nk)
+            mask[fr, :] = M[fr, :] != 0.0
+            mask[fr][self.fric_at] = True
+            mask[3 + ns + 2 * nk : nb, :] = M[3 + ns + 2 * nk : nb, :] != 0.0
+            cones = [clarabel.ZeroConeT(3 + ns)]
+            nn = 2 * nk + n
+            r = nb
+            if self.k_bounded:
+                M[r, 2 * n] = -1.0
+                mask[r, 2 * n] = True
+                r += 1
+                nn += 1
+            if nn:
+                cones.append(clarabel.NonnegativeConeT(nn))
+            if self.bounded:
+                for i in self.finger_list:
+                    M[r + 1, 2 * i] = M[r + 2, 2 * i + 1] = -1.0
+                    mask[r + 1, 2 * i] = mask[r + 2, 2 * i + 1] = True
+                    cones.append(clarabel.SecondOrderConeT(3))
+                    r += 3
+            cols, rows = np.nonzero(mask.T)  # column-major: CSC order
+            ptr = np.zeros(nv + 1, dtype=np.int64)
+            np.cumsum(np.bincount(cols, minlength=nv), out=ptr[1:])
+            A = sp.csc_matrix((M[rows, cols], rows, ptr), shape=M.shape)
+            diag = np.arange(2 * n)
+            pptr = np.concatenate([np.arange(2 * n + 1), np.full(nv - 2 * n, 2 * n)])
+            P = sp.csc_matrix((np.full(2 * n, 2.0), diag, pptr), shape=(nv, nv))
+            self._clarabel = (P, np.zeros(nv), A, rows * nv + cols, cones)
+        return self._clarabel
+
+    def ensure_program(self) -> None:
+        """Builds the Drake program (once; the fast path does not need it)."""
+        if self.prog is None:
+            self._build_program(self._names)
 
     def _build_program(self, names: Sequence[str]) -> None:
+        from pydrake.solvers import MathematicalProgram
+
         pattern, n = self.pattern, self.n
         prog = MathematicalProgram()
         # One vector, so that the decision-variable order is (f_n_0, f_t_0, f_n_1, ..., k).
@@ -175,7 +248,8 @@ class Layout:
         d: tuple[float, float, float] | None,
         k_min: float | None,
     ) -> None:
-        """Writes one problem's data into the bindings (contacts of this layout's pattern)."""
+        """Writes one problem's data (contacts of this layout's pattern) into ``M`` and ``bc``;
+        :meth:`sync_drake` gives it to the Drake program."""
         n = self.n
         if n:
             # Column 2i of E is the wrench about c of a unit normal force at contact i, column
@@ -187,29 +261,43 @@ class Layout:
             np.matmul(Tc, self.W, out=self.E2n)
         if d is not None:
             self.kcol[:] = (-d[0], -d[1], -d[2])
-        self.b[1] = self.mg = mg
-        if self.nv:
-            self.eq_eval.UpdateCoefficients(self.E, self.e)
+        if mg != self.mg:
+            self.b[1] = self.mg = mg
+            self._b_dirty = True
         if self.nk:
             m = tuple([contacts[i]._fric[0] for i in self.stick_list])
             if m != self.mu_stick:
                 self.A[self.fric_at] = -np.array(m + m)
-                self.fric_eval.UpdateCoefficients(self.A, self.fric_lb, self.fric_ub)
                 self.mu_stick = m
         if self.ns:
             m = tuple([contacts[i]._fric[0] * contacts[i]._fric[1] for i in self.slide_list])
             if m != self.mu_slide:
                 self.S[self.slide_at] = m
-                self.slide_eval.UpdateCoefficients(self.S, self.b[3 : self.ns3])
                 self.mu_slide = m
         if self.bounded and max_force != self.max_force:
-            cone_b = np.array([max_force, 0.0, 0.0])
+            self.bc[self.nb + int(self.k_bounded) :: 3] = max_force
+            self.max_force = max_force
+            self._b_dirty = True
+        if self.k_bounded and k_min != self.k_min:
+            self.bc[self.nb] = -k_min  # type: ignore[operator]
+            self.k_min = k_min
+            self._b_dirty = True
+
+    def sync_drake(self) -> None:
+        """Gives the data of the last :meth:`set_data` to the Drake program's bindings."""
+        self.ensure_program()
+        if self.nv:
+            self.eq_eval.UpdateCoefficients(self.E, self.e)
+        if self.nk:
+            self.fric_eval.UpdateCoefficients(self.A, self.fric_lb, self.fric_ub)
+        if self.ns:
+            self.slide_eval.UpdateCoefficients(self.S, self.b[3 : self.ns3])
+        if self.bounded:
+            cone_b = np.array([self.max_force, 0.0, 0.0])
             for ev in self.cone_evals:
                 ev.UpdateCoefficients(_LORENTZ_A, cone_b)
-            self.max_force = max_force
-        if self.k_bounded and k_min != self.k_min:
-            self.k_eval.set_bounds([k_min], [np.inf])
-            self.k_min = k_min
+        if self.k_bounded:
+            self.k_eval.set_bounds([self.k_min], [np.inf])
 
     def residuals(self, x: np.ndarray) -> tuple[float, float, float]:
         """The ``(equilibrium, friction, bound)`` residuals of ``x`` for the current data."""
@@ -247,15 +335,77 @@ class Layout:
             False, kind, contacts, x, self.motion, _NAN3, status, details.solve_time
         )
 
+    def _empty(self, contacts: tuple[ForceContact, ...]) -> ForceSolution:
+        # No contact and no k: only gravity, which nothing balances (Clarabel cannot take an
+        # empty program).
+        ok = not self.mg > 0.0
+        kind: SolutionStatus = "feasible" if ok else "infeasible"
+        status = "Solved" if ok else "PrimalInfeasible"
+        return ForceSolution(ok, kind, contacts, _EMPTY, False, (self.mg, 0.0, 0.0), status, 0.0)
+
     def solve(self, contacts: tuple[ForceContact, ...]) -> ForceSolution:
-        """Solves the program as its data stands (Drake's ``ClarabelSolver``)."""
+        """Solves the Drake program as it stands (Drake's ``ClarabelSolver``; the bindings hold
+        the data of the last :meth:`sync_drake`)."""
         if not self.nv:
-            # No contact and no k: only gravity, which nothing balances (Clarabel cannot take
-            # an empty program).
-            ok = not self.mg > 0.0
-            kind: SolutionStatus = "feasible" if ok else "infeasible"
-            status = "Solved" if ok else "PrimalInfeasible"
+            return self._empty(contacts)
+        self.ensure_program()
+        if not _DRAKE:
+            from pydrake.solvers import ClarabelSolver
+
+            _DRAKE.append(ClarabelSolver())
+        return self.finish(_DRAKE[0].Solve(self.prog, None, None), contacts)
+
+    def solve_fast(
+        self,
+        contacts: tuple[ForceContact, ...],
+        exact: Callable[[], ForceSolution] | None = None,
+    ) -> ForceSolution:
+        """Solves the data of the last :meth:`set_data` with Clarabel directly.
+
+        The same program as :meth:`solve` (same rows and cones, ``f^T f`` cost), the same
+        status rules and residual checks; the answer differs from Drake's only within
+        Clarabel's tolerances. A feasible answer reads its forces from ``exact`` (e.g.
+        :meth:`exact_solver`) when given.
+        """
+        if not self.nv:
+            return self._empty(contacts)
+        P, q, A, flat, cones = self._clarabel_problem()
+        data = self.M.take(flat)
+        solver = self._persistent
+        t0 = time.perf_counter()
+        if solver is None:
+            A.data[:] = data
+            solver = self._persistent = clarabel.DefaultSolver(P, q, A, self.bc, cones, _SETTINGS)
+        elif self._b_dirty:
+            solver.update(A=data, b=self.bc)
+        else:
+            solver.update(A=data)
+        self._b_dirty = False
+        out = solver.solve()
+        solve_time = time.perf_counter() - t0  # Clarabel's own: its setup or update, its solve
+        status = str(out.status)
+        x = np.array(out.x)
+        if status in _ALMOST:
+            r = self.residuals(x)
+            ok = r[0] <= EQUILIBRIUM_TOL and r[1] <= CONE_TOL and r[2] <= CONE_TOL
+            kind: SolutionStatus = "feasible" if ok else "numerical_failure"
             return ForceSolution(
-                ok, kind, contacts, _EMPTY, False, (self.mg, 0.0, 0.0), status, 0.0
+                ok, kind, contacts, x, self.motion, r, status, solve_time, exact=exact
             )
-        return self.finish(_SOLVER.Solve(self.prog, None, None), contacts)
+        kind = "infeasible" if status in _INFEASIBLE else "numerical_failure"
+        return ForceSolution(False, kind, contacts, x, self.motion, _NAN3, status, solve_time)
+
+    def exact_solver(
+        self,
+        contacts: tuple[ForceContact, ...],
+        data: tuple,
+    ) -> Callable[[], ForceSolution]:
+        """A function that solves the program of ``contacts`` and ``data`` (the arguments of
+        :meth:`set_data` after the contacts) through Drake, as :meth:`solve` would have."""
+
+        def run() -> ForceSolution:
+            self.set_data(contacts, *data)
+            self.sync_drake()
+            return self.solve(contacts)
+
+        return run

@@ -24,17 +24,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from pydrake.solvers import (
-    Binding,
-    MathematicalProgram,
-    MathematicalProgramResult,
-)
 
 from hierplan.programs.force_feasibility.contacts import ForceContact
 from hierplan.programs.force_feasibility.layout import Layout, Pattern
 from hierplan.programs.force_feasibility.solution import ForceSolution
+
+if TYPE_CHECKING:
+    from pydrake.solvers import Binding, MathematicalProgram, MathematicalProgramResult
 
 K_MIN_FRACTION = 1e-3
 """Default ``k_min`` of eq. (3) as a fraction of the weight ``m g``."""
@@ -183,6 +182,7 @@ def build_program(
     cs = tuple(contacts)
     L = Layout(pattern, [x.name for x in cs])
     L.set_data(cs, float(mass) * float(gravity), c[0], c[1], max_force, d, k_min)
+    L.sync_drake()
     return program_from_layout(L, cs, mass, gravity, c, max_force, d, k_min)
 
 

@@ -30,6 +30,7 @@ import time
 from dataclasses import dataclass
 
 from hierplan import loads_scenario
+from hierplan.bench.calibration import measure as measure_calibration
 from hierplan.bench.machine import machine_description
 from hierplan.planners.object_contact import plan_object_contacts
 from hierplan.scenario import Scenario
@@ -225,6 +226,7 @@ def main() -> None:
     ap.add_argument("--blocks", type=int, nargs="+", default=list(BLOCKS))
     args = ap.parse_args()
     blocks = tuple(args.blocks)
+    calibration = measure_calibration()
     rows = measure(blocks, args.repeat)
     table = cells(rows)
     print(machine_line())
@@ -235,6 +237,7 @@ def main() -> None:
         print("  ".join(x.rjust(w) for x, w in zip(c, widths, strict=True)))
     print()
     print(f"- Machine: {machine_line()}")
+    print(calibration.header_line())
     print(
         f"- Command: `python benchmarks/bench_clutter.py --repeat {args.repeat}`; "
         f"median of {args.repeat} interleaved runs of `plan_object_contacts(scenario, seed=0)`"

@@ -41,6 +41,7 @@ def test_the_family_benchmark_runs_its_tasks_as_sweep_points(tmp_path, capsys):
     assert row.name == "slide-000" and row.kind == "slide"
     assert row.status == "success" and row.valid and row.time_s > 0
     assert "- Points run: serial, in this process (the sweep machinery" in section
+    assert "\n- Calibration (measured at the start of this run" in section
     assert "each planned at the scenario defaults one after another" in section
     assert "<!-- family:begin -->" in out.read_text()
     assert "[  1/1] ok   slide-000" in capsys.readouterr().err

@@ -18,13 +18,18 @@ varied ..."):
 Every plan made (end-to-end, each Table I/III cell, each Table II cell of both planners) is
 checked by the independent validator (:mod:`hierplan.validate_plan`); the tables say so.
 Results go to stdout as they come and to a Markdown file (``docs/benchmarks.md``) with the
-machine, date and command.
+machine, date, command and the machine's calibration (:mod:`~hierplan.bench.calibration`),
+measured at the start of the run; the speed targets give each measured figure also in its
+units, so that runs on different machines can be compared.
 
 The files, lowest first:
 
 * :mod:`~hierplan.bench.paper`: the paper's numbers of Tables I-III.
 * :mod:`~hierplan.bench.config`: :class:`BenchConfig`, what a run does.
 * :mod:`~hierplan.bench.machine`: the machine description of the header.
+* :mod:`~hierplan.bench.calibration`: the two reference timings measured at the start of a run
+  (a Clarabel solve of a fixed force program, a pymunk query), recorded in every header; the
+  speed targets are stated in them too.
 * :mod:`~hierplan.bench.report`: the Markdown document (:class:`Report`) and progress lines.
 * :mod:`~hierplan.bench.check`: the validator's verdict on each plan (the *check* columns).
 * :mod:`~hierplan.bench.tables`: the runs of each table on the fixed contact path.

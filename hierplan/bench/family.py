@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from hierplan.bench.calibration import Calibration, measure
 from hierplan.bench.machine import machine_description
 from hierplan.bench.report import Report, replace_section
 from hierplan.sweep.engine import Executor, SerialExecutor
@@ -133,12 +134,14 @@ def run_family(
     command: str = "hierplan bench --family",
     time_limit_s: float | None = None,
     executor: Executor | None = None,
+    calibration: Calibration | None = None,
 ) -> tuple[list[FamilyRow], str]:
     """Runs the family benchmark; writes its section into ``out`` when given.
 
     The tasks are points of the sweep machinery (:func:`family_points`), run by ``executor``
     (default: :class:`~hierplan.sweep.engine.SerialExecutor`, one after another in this
-    process, as the timings need).
+    process, as the timings need). The section's header records the machine's calibration
+    (:func:`~hierplan.bench.calibration.measure`, first, unless given).
 
     Returns the rows (in task order) and the Markdown section.
     """
@@ -146,6 +149,7 @@ def run_family(
     from hierplan.sweep.points import error_row
 
     executor = executor or SerialExecutor()
+    cal = calibration if calibration is not None else measure()
     tasks = generate_family(count, seed)
     points = family_points(tasks, time_limit_s)
     by_index: dict[int, FamilyRow] = {}
@@ -181,6 +185,7 @@ def run_family(
         f"- Date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}\n"
         f"- Command: `{command}`\n"
         f"- Points run: {executor.describe()} (the sweep machinery, `hierplan/sweep/`)\n"
+        f"{cal.header_line()}\n"
         f"- {len(tasks)} tasks of `hierplan family --count {count} --seed {seed}` "
         "(`docs/family.md`), each planned at the scenario defaults"
         + (" one after another " if isinstance(executor, SerialExecutor) else " ")

@@ -1,8 +1,8 @@
 """The machine the benchmark ran on, for the header of ``docs/benchmarks.md``.
 
 The paper's times (Sec. V) were measured on its own machine (Python + Box2D + MATLAB, 2015);
-ours are printed beside them with this description. Facts about the machine that the tables
-may later be scaled by (calibration) belong here too.
+ours are printed beside them with this description. The reference timings that make figures
+comparable across machines are :mod:`hierplan.bench.calibration`'s.
 """
 
 from __future__ import annotations

@@ -15,6 +15,13 @@ import sys
 import time
 from collections.abc import Callable
 
+from hierplan.bench.calibration import (
+    UNIT_HEADER,
+    UNITS_NOTE,
+    Calibration,
+    measure,
+    target_rows,
+)
 from hierplan.bench.check import validity
 from hierplan.bench.config import BenchConfig
 from hierplan.bench.machine import machine_description
@@ -27,15 +34,10 @@ EXTRA_SECTIONS = ("family", "clutter")
 """Sections of the file other benchmarks write, kept when the paper's tables are rewritten."""
 
 
-def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
-    """Runs the benchmark and returns the Markdown document (also written to ``cfg.out``)."""
-    from hierplan.planners import plan
-    from hierplan.problem import load_scenario
-
-    t_start = time.perf_counter()
+def header_lines(cfg: BenchConfig, cal: Calibration) -> list[str]:
+    """The document's header: machine, date, command, what ran the cells, the calibration."""
     now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    rep = Report(log=log)
-    header = [
+    return [
         "# Benchmarks: the paper's Tables I-III",
         "",
         f"- Machine: {machine_description()}",
@@ -48,7 +50,35 @@ def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
         "- Times are wall-clock seconds on this machine, beside the paper's (Python + Box2D + "
         "MATLAB, 2015). Every plan made here was re-checked step by step by the independent "
         "validator (`hierplan check`); the *check* columns give its verdict.",
+        cal.header_line(),
     ]
+
+
+def speed_target_table(rep: Report, rows: list[list], cal: Calibration | None) -> None:
+    """The speed targets (rows ``[measure, target s, measured s, paper]``) with the measured
+    figures also in the calibration's units."""
+    rep.table(
+        "Speed targets",
+        UNITS_NOTE,
+        ["measure", "target", "measured", *UNIT_HEADER, "paper (s)"],
+        target_rows(rows, cal),
+    )
+
+
+def run(
+    cfg: BenchConfig, log: Callable[[str], None] = print, calibration: Calibration | None = None
+) -> str:
+    """Runs the benchmark and returns the Markdown document (also written to ``cfg.out``).
+
+    The calibration (:func:`~hierplan.bench.calibration.measure`) is measured first, unless
+    given, and reused by every table."""
+    from hierplan.planners import plan
+    from hierplan.problem import load_scenario
+
+    t_start = time.perf_counter()
+    cal = calibration if calibration is not None else measure()
+    rep = Report(log=log)
+    header = header_lines(cfg, cal)
     rep.sections.append("\n".join(header))
     log("\n".join(header))
     grids = {
@@ -242,11 +272,8 @@ def run(cfg: BenchConfig, log: Callable[[str], None] = print) -> str:
         ],
         rows,
     )
-    rep.table(
-        "Speed targets",
-        "",
-        ["measure", "target (s)", "measured (s)", "paper (s)"],
-        speed_targets(cells, measured, shelf, contact_paths["shelf"], step),
+    speed_target_table(
+        rep, speed_targets(cells, measured, shelf, contact_paths["shelf"], step), cal
     )
     return _finish(cfg, rep, t_start)
 

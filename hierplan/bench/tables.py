@@ -14,7 +14,8 @@ we varied ...").
   ``combined_cap_s`` per cell; unfinished cells are ``None`` (``*`` in the table, as in the
   paper).
 * **Speed targets** (:func:`speed_targets`): this implementation's time targets beside the
-  measured cells and the paper's.
+  measured cells and the paper's, in seconds (:mod:`hierplan.bench.calibration` adds the
+  measured figures in its units).
 
 Each returns rows of measured figures; :mod:`hierplan.bench.paper_tables` puts them beside the
 paper's numbers. The cells of a table (one setting each: :func:`cell_a`, :func:`cell_b`,
@@ -214,6 +215,20 @@ def speed_targets(cells, measured, shelf, shelf_path, step) -> list[list[Any]]: 
     if comb:
         worst = None if any(t is None for t in comb) else max(comb)
         rows.append(["tumble combined, slowest Table II cell", 120.0, worst, "3 cells > 3 h"])
+    tumble_b = measured.get("tumble_b", {})
+    if tumble_b:
+        d = max(tumble_b)
+        per, clar = tumble_b[d]["per_program"], tumble_b[d]["clarabel_per_program"]
+        if per is not None and clar is not None:
+            rows.append(
+                [
+                    f"tumble RCG time per program, discretization {d} (Table Ib; target: 2x "
+                    "Clarabel's own time per program in the same run)",
+                    2e-6 * clar,
+                    1e-6 * per,
+                    "-",
+                ]
+            )
     a = measured.get("shelf_a", {}).get(10, {}).get("time")
     b = measured.get("shelf_b", {}).get(40, {}).get("time")
     if a is not None and b is not None:

@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from hierplan.arg_types import int_in
 from hierplan.bench.config import BenchConfig
 from hierplan.bench.paper_tables import run
 
@@ -27,9 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="Markdown file to write (default: docs/benchmarks.md beside models/)",
     )
     p.add_argument("--no-write", action="store_true", help="print only")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--trials-ia", type=int, default=3, help="trials of Table Ia (paper: 3)")
-    p.add_argument("--trials", type=int, default=1, help="trials of the other tables")
+    p.add_argument("--seed", type=int_in(0), default=0)
+    p.add_argument("--trials-ia", type=int_in(1), default=3, help="trials of Table Ia (paper: 3)")
+    p.add_argument("--trials", type=int_in(1), default=1, help="trials of the other tables")
     p.add_argument(
         "--combined-cap", type=float, default=300.0, metavar="S", help="seconds per Table II cell"
     )
@@ -41,12 +42,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "defaults (docs/benchmarks.md, section 'family')",
     )
     p.add_argument(
-        "--count", type=int, default=40, help="tasks of the family benchmark (default: 40)"
+        "--count", type=int_in(1), default=40, help="tasks of the family benchmark (default: 40)"
     )
     g = p.add_mutually_exclusive_group()
     g.add_argument(
         "--workers",
-        type=int,
+        type=int_in(1),
         default=1,
         metavar="N",
         help="run the cells (tasks) on a local Dask cluster of N worker processes; default 1: "
@@ -69,13 +70,7 @@ def run_cli(args: argparse.Namespace, command: str | None = None) -> int:
         return 2
     out = None if args.no_write else (args.out or models.parent / "docs" / "benchmarks.md")
     cmd = command if command is not None else "hierplan bench " + " ".join(sys.argv[2:])
-    if getattr(args, "family", False) and args.count < 1:
-        print(f"--count must be >= 1, got {args.count}", file=sys.stderr)
-        return 2
     workers = getattr(args, "workers", 1)
-    if workers < 1:
-        print(f"--workers must be >= 1, got {workers}", file=sys.stderr)
-        return 2
     from hierplan.sweep.engine import make_executor
 
     scheduler = getattr(args, "scheduler", None)

@@ -38,9 +38,10 @@ CASES = [
         marks=pytest.mark.xfail(
             strict=True,
             reason="measured: with the default margins (friction and force 0.3) the tumble plan "
-            "at 40 contact points ends 240 mm and 27 deg off: its pushes of steps 10-16 time "
-            "out and the box, slid on one vertex, falls behind the plan at step 17 (without "
-            "margins, and at 0.2, the plan executes; at 0.25 and 0.3 it does not)",
+            "at 40 contact points ends 211 mm and 34 deg off: its pushes of steps 10-18 time "
+            "out while the box slides on one vertex, and it is stopped off the plan at step 19 "
+            "(without margins, and at 0.2, the plan executes; at 0.25 and 0.3 it does not; "
+            "the support target moved the failure from step 17 to 19)",
         ),
     ),
     pytest.param("shelf", None, id="shelf"),

@@ -281,14 +281,20 @@ class Context:
         return self._fc[fs]
 
 
-def solution_margins(ctx: Context, sol: ForceSolution) -> tuple[float | None, float | None]:
+def solution_margins(
+    ctx: Context, sol: ForceSolution, f_C: np.ndarray | None = None
+) -> tuple[float | None, float | None]:
     """The friction and force margins a feasible solution keeps, against the nominal data.
 
     Friction: ``1 - max |f_t| / (mu f_n)`` over the sticking contacts that carry force (``mu``
     the scenario's: the finger friction, the obstacle's); force: ``1 - max |f| / max_force``
     over the fingers. ``None`` where no contact counts (no loaded sticking contact, no finger).
+    The forces are ``f_C`` when given (e.g. a plan step's :attr:`ForceSolution.f_C`), else the
+    solution's own :attr:`ForceSolution.solver_f_C` (no second solve; equal within the solver's
+    tolerances).
     """
-    f_C = sol.f_C
+    if f_C is None:
+        f_C = sol.solver_f_C
     scale = 1e-9 * max(1.0, ctx.mass * ctx.gravity)
     fric: float | None = None
     force: float | None = None

@@ -555,7 +555,7 @@ def _make_step(
         EnvironmentStep(e.name.rsplit(":", 1)[0], e.p_W.copy(), np.array(sol.force(e.name)), e.mode)
         for e in env_contacts
     )
-    fric, force = solution_margins(ctx, sol)
+    fric, force = solution_margins(ctx, sol, sol.f_C)  # the plan's forces, as written
     k = None if tr is None or tr.prehensile else sol.k
     mg = ctx.mass * ctx.gravity
     margins = {

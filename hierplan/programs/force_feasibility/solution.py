@@ -35,7 +35,8 @@ class ForceSolution:
     (a function returning the Drake solve of the same program), the forces, ``k`` and the
     cost are read from that solve, run when one of them is first read; its residuals then
     replace the deciding answer's (if it fails, which a program within the tolerances should
-    not, the deciding answer's checked forces stay).
+    not, the deciding answer's checked forces stay). :attr:`solver_f_C` is always the deciding
+    answer's forces and never runs that solve.
 
     Attributes:
         feasible: the solver found forces and they pass the residual checks below.
@@ -54,6 +55,9 @@ class ForceSolution:
         friction_violation: worst violation of ``f_n >= 0``, the friction cones and the sliding
             equalities (N).
         bound_violation: worst violation of ``|f_W| <= max_force`` and ``k >= k_min``.
+        solver_f_C: (n, 2) forces ``(f_n, f_t)`` of the deciding answer itself (on the fast
+            path Clarabel's own primal, which meets the residual checks above; NaN when not
+            feasible); equal to :attr:`f_C` within the solver's tolerances.
         solver_status: Clarabel's own status (``Solved``, ``PrimalInfeasible``, ...).
         solve_time_s: Clarabel's own solve time.
 
@@ -71,6 +75,7 @@ class ForceSolution:
         "bound_violation",
         "contacts",
         "_x",
+        "_x0",
         "_motion",
         "_note",
         "_f_W",
@@ -93,7 +98,7 @@ class ForceSolution:
         self.feasible = feasible
         self.status = status
         self.contacts = contacts
-        self._x = x
+        self._x = self._x0 = x
         self._motion = motion
         self.equilibrium_residual, self.friction_violation, self.bound_violation = residuals
         self.solver_status = solver_status
@@ -161,6 +166,13 @@ class ForceSolution:
         if not self.feasible:
             return np.full((n, 2), np.nan)
         return self._xv()[: 2 * n].reshape(n, 2).copy()
+
+    @property
+    def solver_f_C(self) -> np.ndarray:
+        n = len(self.contacts)
+        if not self.feasible:
+            return np.full((n, 2), np.nan)
+        return self._x0[: 2 * n].reshape(n, 2).copy()
 
     @property
     def f_W(self) -> np.ndarray:

@@ -835,7 +835,48 @@ def test_property_fast_path_answers_as_drake_clarabel(case, motion, direction):
         b = solve(build_stabilization_program(contacts, mass, G, p_WCm, max_force), False)
     assert a.status == b.status == ref.status
     if a.feasible:
+        assert np.array_equal(a.solver_f_C, fast.f_C)  # Clarabel's own answer, unchanged
         assert np.array_equal(a.f_W, b.f_W) and a.k == b.k and a.cost == b.cost
+        assert np.array_equal(a.solver_f_C, fast.f_C)  # reading the Drake forces keeps it
+        np.testing.assert_allclose(a.solver_f_C, a.f_C, atol=1e-5 * scale)
+
+
+def test_solver_forces_need_no_second_solve(monkeypatch):
+    """A cached solution's :attr:`solver_f_C` is Clarabel's own answer, checked and within
+    tolerance of the Drake solve, read without running that solve; :attr:`f_C` runs it, once."""
+    calls = []
+    drake_solve = Layout.solve
+
+    def counted(self, contacts):
+        calls.append(1)
+        return drake_solve(self, contacts)
+
+    monkeypatch.setattr(Layout, "solve", counted)
+    solver = ForceFeasibilitySolver()
+    finger = finger_contact("finger0", [-HALF_W, 0.1], [1.0, 0.0], 0.2)
+    contacts = [finger, *table_contacts(0.3, "sliding", [1.0, 0.0])]
+    a = solver.move(contacts, M, G, CM, 20.0, [1.0, 0.0, 0.0])
+    assert a.feasible
+    mine = a.solver_f_C
+    assert calls == []
+    N = np.array([c.n_W for c in contacts])
+    T = np.stack([-N[:, 1], N[:, 0]], axis=1)
+    f_W = mine[:, :1] * N + mine[:, 1:] * T
+    direction = np.array([1.0, 0.0, 0.0])
+    k_min = K_MIN_FRACTION * M * G
+    problems = check_forces(
+        contacts, f_W, M, G, CM, 20.0, direction, a.k, k_min,
+        eq_tol=EQUILIBRIUM_TOL, cone_tol=CONE_TOL,
+    )  # fmt: skip
+    assert calls == [1]  # a.k reads the Drake solve
+    assert problems == []
+    calls.clear()
+    ref = solve(build_motion_program(contacts, M, G, CM, 20.0, direction), False)
+    assert np.array_equal(a.f_C, ref.f_C) and calls == [1]  # the reference's own solve
+    np.testing.assert_allclose(mine, ref.f_C, atol=1e-6)
+    assert np.array_equal(a.solver_f_C, mine)
+    infeasible = solver.move(contacts[:1], M, G, CM, 20.0, direction)
+    assert not infeasible.feasible and np.isnan(infeasible.solver_f_C).all()
 
 
 def test_cached_solution_copies_carry_the_drake_forces():

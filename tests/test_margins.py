@@ -96,6 +96,28 @@ def test_the_friction_margin_narrows_the_finger_cone(tmp_path):
     assert pushing and all(f.edge == 3 for f in pushing)
 
 
+def test_the_search_ranks_by_margins_without_drake_solves(tmp_path, monkeypatch):
+    """The search's margins read the deciding Clarabel answers' forces: the only Drake solves
+    of the stage are those of the plan's steps, whose forces are written."""
+    from hierplan.programs.force_feasibility.layout import Layout
+
+    calls = []
+    drake_solve = Layout.solve
+
+    def counted(self, contacts):
+        calls.append(1)
+        return drake_solve(self, contacts)
+
+    monkeypatch.setattr(Layout, "solve", counted)
+    sc = box(tmp_path, mu_f=0.0, fmax=2 * PUSH)
+    poses, motions = push_path(sc)
+    m = Margins(0.0, 0.4, 0.02, 3)
+    r = plan_robot_contacts(sc, poses, motions, surface_discretization=8, margins=m)
+    assert r and r.margins == m
+    assert r.counts.programs_solved > len(r.steps)
+    assert 0 < len(calls) <= len(r.steps)
+
+
 def test_step_margins_by_hand_and_recomputed_by_the_validator(tmp_path):
     sc = box(tmp_path, mu_f=0.0, fmax=10.0)
     m = Margins(0.0, 0.2, 0.05, 2)

@@ -15,7 +15,8 @@ directly (its Python package: one sparse pattern per layout whose values are rew
 Drake program to translate), decides feasibility from that answer with the same residual
 checks, and leaves the minimum-norm forces to be read from the Drake solve of the same
 program, run only when they are read (:meth:`Layout.exact_solver`): a plan's forces are
-Drake's, bit for bit, whichever path decided feasibility.
+Drake's, bit for bit, whichever path decided feasibility. Clarabel's own answer stays readable
+(:attr:`ForceSolution.solver_f_C`) for what needs the forces only within its tolerances.
 """
 
 from __future__ import annotations

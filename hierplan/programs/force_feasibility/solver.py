@@ -36,7 +36,8 @@ class ForceFeasibilitySolver:
     updated in place for the next ones (:meth:`Layout.solve_fast`); the residual checks of a
     freshly built program decide feasibility. Results are light :class:`ForceSolution`
     objects; a feasible one reports the minimum-norm forces of the Drake solve of its program
-    (:class:`ClarabelSolver`, as a freshly built program), run when they are first read.
+    (:class:`ClarabelSolver`, as a freshly built program), run when they are first read;
+    :attr:`ForceSolution.solver_f_C` gives Clarabel's own forces without that solve.
     Nothing is cached between programs but the structure: any data (friction, ``max_force``,
     ``k_min``, mass) may change from one program to the next.
 

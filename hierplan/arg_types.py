@@ -28,7 +28,6 @@ def int_in(low: int, high: int | None = None) -> Callable[[str], int]:
             raise argparse.ArgumentTypeError(f"must be an integer {span}, got {value}")
         return value
 
-    parse.__name__ = f"integer {span}"  # argparse names the type by it in some messages
     return parse
 
 

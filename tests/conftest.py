@@ -45,3 +45,21 @@ def tumble() -> Scenario:
 def shelf() -> Scenario:
     """The paper's Fig. 10 scenario, geometry only (no static-stability QP at load)."""
     return load_scenario(MODELS / "shelf.yaml", check_physics=False)
+
+
+@pytest.fixture
+def drake_solves(monkeypatch) -> list:
+    """A list that gets one entry per Drake solve of a force layout (the fast path's deferred
+    solve, :meth:`~hierplan.programs.force_feasibility.layout.Layout.solve`) while the test
+    runs."""
+    from hierplan.programs.force_feasibility.layout import Layout
+
+    calls: list = []
+    drake_solve = Layout.solve
+
+    def counted(self, contacts):  # noqa: ANN001, ANN202
+        calls.append(1)
+        return drake_solve(self, contacts)
+
+    monkeypatch.setattr(Layout, "solve", counted)
+    return calls

@@ -841,17 +841,10 @@ def test_property_fast_path_answers_as_drake_clarabel(case, motion, direction):
         np.testing.assert_allclose(a.solver_f_C, a.f_C, atol=1e-5 * scale)
 
 
-def test_solver_forces_need_no_second_solve(monkeypatch):
+def test_solver_forces_need_no_second_solve(drake_solves):
     """A cached solution's :attr:`solver_f_C` is Clarabel's own answer, checked and within
     tolerance of the Drake solve, read without running that solve; :attr:`f_C` runs it, once."""
-    calls = []
-    drake_solve = Layout.solve
-
-    def counted(self, contacts):
-        calls.append(1)
-        return drake_solve(self, contacts)
-
-    monkeypatch.setattr(Layout, "solve", counted)
+    calls = drake_solves
     solver = ForceFeasibilitySolver()
     finger = finger_contact("finger0", [-HALF_W, 0.1], [1.0, 0.0], 0.2)
     contacts = [finger, *table_contacts(0.3, "sliding", [1.0, 0.0])]

@@ -96,19 +96,10 @@ def test_the_friction_margin_narrows_the_finger_cone(tmp_path):
     assert pushing and all(f.edge == 3 for f in pushing)
 
 
-def test_the_search_ranks_by_margins_without_drake_solves(tmp_path, monkeypatch):
+def test_the_search_ranks_by_margins_without_drake_solves(tmp_path, drake_solves):
     """The search's margins read the deciding Clarabel answers' forces: the only Drake solves
     of the stage are those of the plan's steps, whose forces are written."""
-    from hierplan.programs.force_feasibility.layout import Layout
-
-    calls = []
-    drake_solve = Layout.solve
-
-    def counted(self, contacts):
-        calls.append(1)
-        return drake_solve(self, contacts)
-
-    monkeypatch.setattr(Layout, "solve", counted)
+    calls = drake_solves
     sc = box(tmp_path, mu_f=0.0, fmax=2 * PUSH)
     poses, motions = push_path(sc)
     m = Margins(0.0, 0.4, 0.02, 3)

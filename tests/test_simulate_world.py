@@ -1,6 +1,7 @@
 """Simulating in a world that differs from the controller's model (frictions, mass, start)."""
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -65,3 +66,24 @@ def test_the_tumble_executes_with_a_box_a_fifth_lighter_than_the_model():
     result = hierplan.simulate(sc, plan, world=world)
     assert result.success, result.reason
     assert result.states_followed
+
+
+def test_a_push_on_a_table_twice_as_rough_as_the_model_reaches_the_goal_by_the_slide_integral():
+    """The hand-made push (a 0.5 kg cube, planned 3 N against the model's 2.45 N of friction) on
+    a table with twice the model's friction (4.9 N): without the integral of the progress error
+    the slide stalls and the run is stopped off the plan; with it the push grows until the cube
+    slides, and it reaches the goal without a timeout."""
+    from hierplan.execution.controller.params import ControllerParams
+    from hierplan.execution.handmade import push_plan, push_scenario
+    from hierplan.execution.plan_reader import loads_plan
+    from hierplan.execution.simulate import simulate
+
+    sc = push_scenario()
+    plan = loads_plan(json.dumps(push_plan(sc)), "push.json")
+    rough = [dataclasses.replace(o, friction=2.0 * o.friction) for o in sc.obstacles]
+    world = dataclasses.replace(sc, obstacles=tuple(rough))
+    stalled = simulate(sc, plan, controller_params=ControllerParams(slide_integral_limit=0.0),
+                       world=world)  # fmt: skip
+    assert not stalled.success and "off the plan" in stalled.reason
+    pushed = simulate(sc, plan, world=world)
+    assert pushed.success and pushed.timeouts == [] and pushed.states_followed

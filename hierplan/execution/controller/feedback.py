@@ -20,11 +20,14 @@ object (rotations) or the mean of the contact points, the tilt error
 rigid motion about the contact::
 
     alpha = k_p e_theta + k_d (omega_ref - omega) + k_i int e_theta dt
-    a     = alpha z x (p_WCm - p_E) + (k_p e_s + k_d (v_ref - v . u)) u   (translations)
+    a     = alpha z x (p_WCm - p_E)
+            + (k_p e_s + k_d (v_ref - v . u) + k_i int e_s dt) u             (translations)
 
 (``omega_ref = dtheta / T``, ``v_ref = L_p / T`` while ``s_ref < 1``, else 0; the integral
-is clipped to ``tilt_integral_limit``). A free object (no environment contact) gets the
-full pose feedback ``a = k_p (X(s_cmd) - X) + k_d (V_ref - V) + k_i int (X(s_cmd) - X)``.
+is clipped to ``tilt_integral_limit``, that of the progress error to ``slide_integral_limit``:
+a slide that stalls on more friction than the model's is pushed harder until it moves). A
+free object (no environment contact) gets the full pose feedback
+``a = k_p (X(s_cmd) - X) + k_d (V_ref - V) + k_i int (X(s_cmd) - X)``.
 (A translation tilted by more than ``tilt_hold`` waits, every environment contact sticking:
 "tilt first" in :mod:`~hierplan.execution.controller.transfer`.) The finger forces are those
 of the QP of :func:`~hierplan.execution.wrench_control.build_wrench_program`: the wrench
@@ -166,15 +169,20 @@ class WrenchFeedback:
         feedback, plus (``slide = (u, e_s, v_ref)``) a push along ``u`` (module doc)."""
         pr = self.params
         lim = pr.tilt_integral_limit
+        i_s = 0.0
+        if slide is not None:
+            s_lim = pr.slide_integral_limit
+            i_s = float(np.clip(ex.integral[0] + pr.control_period * slide[1], -s_lim, s_lim))
         ex.integral = np.array(
-            [0.0, 0.0, float(np.clip(ex.integral[2] + pr.control_period * e_th, -lim, lim))]
+            [i_s, 0.0, float(np.clip(ex.integral[2] + pr.control_period * e_th, -lim, lim))]
         )
         alpha = pr.pose_kp * e_th + pr.pose_kd * (omega_ref - V[2]) + pr.pose_ki * ex.integral[2]
         r = np.asarray(X[:2]) - p_E
         a = alpha * np.array([-r[1], r[0]])
         if slide is not None:
             u, e_s, v_ref = slide
-            a = a + (pr.pose_kp * e_s + pr.pose_kd * (v_ref - float(V[:2] @ u))) * u
+            push = pr.pose_kp * e_s + pr.pose_kd * (v_ref - float(V[:2] @ u)) + pr.pose_ki * i_s
+            a = a + push * u
         return self._inertia * np.array([a[0], a[1], alpha])
 
     def _pose_wrench(

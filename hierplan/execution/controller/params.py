@@ -35,6 +35,9 @@ class ControllerParams:
         pose_kd: its damping (1/s).
         pose_ki: its integral gain on the tilt (1/s^3).
         tilt_integral_limit: bound of the tilt integral (rad s).
+        slide_integral_limit: bound of the integral of a slide's progress error (m s): a slide
+            that stalls (more friction than the model's) is pushed harder, by up to
+            ``pose_ki slide_integral_limit`` times the mass.
         tilt_hold: a translation waits (no progress, environment sticking) while the object is
             turned by more than this from the plan (rad).
         finger_friction_margin: fingers' forces are kept in this fraction of their friction
@@ -84,6 +87,7 @@ class ControllerParams:
     pose_kd: float = 37.0
     pose_ki: float = 1000.0
     tilt_integral_limit: float = 0.05
+    slide_integral_limit: float = 0.01
     tilt_hold: float = 0.1
     finger_friction_margin: float = 0.9
     environment_friction_margin: float = 0.8
@@ -131,7 +135,9 @@ class ControllerParams:
         ):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
-        for name in ("pose_kd", "pose_ki", "tilt_integral_limit", "min_normal_force"):
+        for name in (
+            "pose_kd", "pose_ki", "tilt_integral_limit", "slide_integral_limit", "min_normal_force"
+        ):  # fmt: skip
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         for name in (

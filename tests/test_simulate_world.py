@@ -87,3 +87,23 @@ def test_a_push_on_a_table_twice_as_rough_as_the_model_reaches_the_goal_by_the_s
     assert not stalled.success and "off the plan" in stalled.reason
     pushed = simulate(sc, plan, world=world)
     assert pushed.success and pushed.timeouts == [] and pushed.states_followed
+
+
+def test_a_slide_that_starts_short_of_its_motion_still_lags_and_is_pushed_to_its_end():
+    """A 1 cm push whose cube starts 3 cm short of the motion's start (as when the step before
+    stopped short): the progress error is measured from the unclipped progress, so the cube
+    lags by the lead the whole way and is pushed to the step's end, without a timeout. (Measured
+    from the progress clipped at the motion's start, the error was zero once the planned
+    duration was over with the cube still more than the lead short of that start, and the
+    slide stalled there, 20 mm short, until its timeout.)"""
+    from hierplan.execution.handmade import push_plan, push_scenario
+    from hierplan.execution.plan_reader import loads_plan
+    from hierplan.execution.simulate import simulate
+
+    sc = push_scenario()
+    doc = push_plan(sc, distance=0.01)
+    plan = loads_plan(json.dumps(doc), "push.json")
+    X_end = np.array(doc["steps"][-1]["pose"])
+    result = simulate(sc, plan, X_WO_start=np.array(sc.start) - [0.03, 0.0, 0.0])
+    assert result.timeouts == [] and result.states_followed
+    assert np.hypot(*(result.X_final[:2] - X_end[:2])) < 0.005

@@ -16,8 +16,9 @@ mode from the velocity ``v`` the planned motion gives its point (at ``X``): stic
 against ``v`` (:func:`environment_contacts`). With ``p_E`` the pivot carried with the
 object (rotations) or the mean of the contact points, the tilt error
 ``e_theta = wrap(theta(s_cmd) - theta)`` and, for a translation of length ``L_p`` along
-``u``, the progress error ``e_s = (s_cmd - s_meas) L_p``, the desired acceleration is the
-rigid motion about the contact::
+``u``, the progress error ``e_s = (s_cmd - s_meas) L_p`` (``s_meas`` unclipped below, so an
+object left short of the motion's start still lags; ``|e_s|`` at most the lead's share of
+``L_p``), the desired acceleration is the rigid motion about the contact::
 
     alpha = k_p e_theta + k_d (omega_ref - omega) + k_i int e_theta dt
     a     = alpha z x (p_WCm - p_E)

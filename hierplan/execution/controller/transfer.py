@@ -176,7 +176,10 @@ class TransferControl(WrenchFeedback):
             else:
                 p_E = np.mean([c.p_W for c in env], axis=0)
                 L = float(np.hypot(d[0], d[1]))
-                slide = (d[:2] / L, (s_cmd - s_now) * L, rate * L) if L > 0 else None
+                # measured from the unclipped progress: an object left short of the motion's
+                # start by the step before still lags (its error capped at the lead)
+                e_s = 0.0 if hold else float(np.clip(s_cmd - min(s_meas, 1.0), -ds, ds)) * L
+                slide = (d[:2] / L, e_s, rate * L) if L > 0 else None
             W_des = self._tilt_wrench(ex, X_meas, V_meas, p_E, e_th, rate * d[2], slide)
         else:
             X_ref = m.pose_at(s_cmd)

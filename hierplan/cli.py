@@ -466,8 +466,25 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Runs the command line ``argv`` (default: ``sys.argv[1:]``) and returns the exit code."""
-    argv = sys.argv[1:] if argv is None else list(argv)
+    """Runs the command line ``argv`` (default: ``sys.argv[1:]``) and returns the exit code.
+
+    Without ``argv`` (the ``hierplan`` program itself, and ``python -m hierplan``) the objects
+    left when the command ends are frozen (:func:`gc.freeze`) before the interpreter exits: its
+    final collection then does not walk them (a tenth of a second or more after a plan, with
+    the imported libraries' objects), while exit handlers, buffered output and files are
+    finished as usual.
+    """
+    if argv is None:
+        try:
+            return _main(sys.argv[1:])
+        finally:
+            import gc
+
+            gc.freeze()
+    return _main(list(argv))
+
+
+def _main(argv: list[str]) -> int:
     first = next((a for a in argv if not a.startswith("-")), None)
     parser = build_parser(first if first in COMMANDS else None)
     args = parser.parse_args(argv)

@@ -15,6 +15,15 @@ varied ..."):
   nodes and its time including pose sampling. The combined planner gets ``combined_cap_s`` per
   cell; unfinished cells are marked ``*`` as in the paper.
 
+* **Speed targets**: this implementation's time targets beside the measured figures: cells of
+  the tables above, the shelf planner on its fixed path, the tumble with three fingers at
+  discretisation 40 against two fingers in the same run and with four fingers at 12, and
+  ``hierplan plan models/tumble.yaml`` timed as a process against its stages' total.
+
+``hierplan bench --tables Ib,II`` makes only the tables named
+(:data:`~hierplan.bench.config.TABLES`; the end-to-end plans always run) and writes them in
+place of the same tables of the file, keeping the rest.
+
 Every plan made (end-to-end, each Table I/III cell, each Table II cell of both planners) is
 checked by the independent validator (:mod:`hierplan.validate_plan`); the tables say so.
 Results go to stdout as they come and to a Markdown file (``docs/benchmarks.md``) with the

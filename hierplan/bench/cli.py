@@ -13,8 +13,33 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from hierplan.arg_types import int_in
-from hierplan.bench.config import BenchConfig
+from hierplan.bench.config import TABLES, BenchConfig
 from hierplan.bench.paper_tables import run
+
+
+def table_names(text: str) -> tuple[str, ...]:
+    """The argparse type of ``--tables``: names of :data:`~hierplan.bench.config.TABLES`
+    separated by commas (any case), in the document's order.
+
+    >>> table_names("ii,Ib")
+    ('Ib', 'II')
+    """
+    by_lower = {t.lower(): t for t in TABLES}
+    names = [w.strip() for w in text.split(",")]
+    if not all(names):
+        raise argparse.ArgumentTypeError(
+            f"an empty table name in {text!r}; choose from {', '.join(TABLES)} (separated by "
+            "commas)"
+        )
+    unknown = [w for w in names if w.lower() not in by_lower]
+    if unknown:
+        raise argparse.ArgumentTypeError(
+            f"unknown table{'s' if len(unknown) > 1 else ''} "
+            f"{', '.join(repr(w) for w in unknown)}; choose from {', '.join(TABLES)} "
+            "(separated by commas)"
+        )
+    chosen = {by_lower[w.lower()] for w in names}
+    return tuple(t for t in TABLES if t in chosen)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -35,6 +60,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--combined-cap", type=float, default=300.0, metavar="S", help="seconds per Table II cell"
     )
     p.add_argument("--quick", action="store_true", help="one cell per table (a smoke run)")
+    p.add_argument(
+        "--tables",
+        type=table_names,
+        default=None,
+        metavar="LIST",
+        help=f"make only these tables ({', '.join(TABLES)}; separated by commas, e.g. "
+        "'Ib,II') and write them in place of the same tables of the file, keeping the rest; "
+        "the end-to-end plans always run (the others follow their contact paths); 'targets' "
+        "leaves out the rows of the tables not made",
+    )
     p.add_argument(
         "--family",
         action="store_true",
@@ -74,6 +109,10 @@ def run_cli(args: argparse.Namespace, command: str | None = None) -> int:
     from hierplan.sweep.engine import make_executor
 
     scheduler = getattr(args, "scheduler", None)
+    tables = getattr(args, "tables", None)
+    if tables is not None and getattr(args, "family", False):
+        print("--tables: the paper's tables only, not with --family", file=sys.stderr)
+        return 2
     with make_executor(workers == 1 and scheduler is None, scheduler, workers) as executor:
         if getattr(args, "family", False):
             from hierplan.bench.family import run_family
@@ -90,6 +129,8 @@ def run_cli(args: argparse.Namespace, command: str | None = None) -> int:
             out=out,
             command=cmd.strip(),
             executor=executor,
+            tables=tables,
+            process_runs=1 if args.quick else 3,
         )
         run(cfg)
     return 0

@@ -13,7 +13,7 @@ from __future__ import annotations
 import datetime as dt
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from hierplan.bench.calibration import (
     UNIT_HEADER,
@@ -26,8 +26,15 @@ from hierplan.bench.check import validity
 from hierplan.bench.config import BenchConfig
 from hierplan.bench.machine import machine_description
 from hierplan.bench.paper import PAPER_IA, PAPER_IB, PAPER_II, PAPER_IIIA, PAPER_IIIB
-from hierplan.bench.report import Report, Steps, kept_sections
-from hierplan.bench.tables import speed_targets, table_2, table_a, table_b
+from hierplan.bench.report import Report, Steps, kept_sections, replace_tables
+from hierplan.bench.tables import (
+    fingers_rows,
+    process_row,
+    speed_targets,
+    table_2,
+    table_a,
+    table_b,
+)
 from hierplan.sweep.engine import SerialExecutor
 
 EXTRA_SECTIONS = ("family", "clutter")
@@ -54,12 +61,21 @@ def header_lines(cfg: BenchConfig, cal: Calibration) -> list[str]:
     ]
 
 
-def speed_target_table(rep: Report, rows: list[list], cal: Calibration | None) -> None:
+def speed_target_table(
+    rep: Report, rows: list[list], cal: Calibration | None, missing: Sequence[str] = ()
+) -> None:
     """The speed targets (rows ``[measure, target s, measured s, paper]``) with the measured
-    figures also in the calibration's units."""
+    figures also in the calibration's units; ``missing`` names the tables whose rows are left
+    out (not run)."""
+    note = UNITS_NOTE
+    if missing:
+        note += (
+            f" Rows from Table{'s' if len(missing) > 1 else ''} {', '.join(missing)} are left "
+            "out: not run by this command."
+        )
     rep.table(
         "Speed targets",
-        UNITS_NOTE,
+        note,
         ["measure", "target", "measured", *UNIT_HEADER, "paper (s)"],
         target_rows(rows, cal),
     )
@@ -79,7 +95,7 @@ def run(
     cal = calibration if calibration is not None else measure()
     rep = Report(log=log)
     header = header_lines(cfg, cal)
-    rep.sections.append("\n".join(header))
+    rep.header("\n".join(header))
     log("\n".join(header))
     grids = {
         "tumble": (cfg.tumble_poses[:1] if cfg.quick else cfg.tumble_poses, 15),
@@ -112,6 +128,7 @@ def run(
         )
         if not res:
             log(f"{name}: no plan ({res.stage}: {res.reason}); the tables need one")
+    rep.owner = "e2e"
     rep.table(
         "End to end (object contacts to robot contacts, with backtracking)",
         "The scenario's own settings (5 poses per state, discretization 12). The contact path "
@@ -150,15 +167,18 @@ def run(
     ]
     rep.text("\n".join(notes))
     if not all(contact_paths.values()):
-        return _finish(cfg, rep, t_start)
+        return _finish(cfg, rep, t_start, cal)
 
     tumble = load_scenario(cfg.models / "tumble.yaml")
     shelf = load_scenario(cfg.models / "shelf.yaml")
     measured: dict[str, dict] = {}
-    for scenario, poses_grid, paper, title in (
-        (tumble, grids["tumble"][0], PAPER_IA, "Table Ia: tumble, object-pose graph"),
-        (shelf, grids["shelf"][0], PAPER_IIIA, "Table IIIa: shelf, object-pose graph"),
+    for scenario, poses_grid, paper, title, table in (
+        (tumble, grids["tumble"][0], PAPER_IA, "Table Ia: tumble, object-pose graph", "Ia"),
+        (shelf, grids["shelf"][0], PAPER_IIIA, "Table IIIa: shelf, object-pose graph", "IIIa"),
     ):
+        if not cfg.runs(table):
+            continue
+        rep.owner = table
         trials = cfg.trials_ia if scenario is tumble else cfg.trials
         rows = table_a(scenario, contact_paths[scenario.name], poses_grid, trials, cfg, step)
         measured[f"{scenario.name}_a"] = dict(rows)
@@ -184,10 +204,13 @@ def run(
                 for k, r in rows
             ],
         )
-    for scenario, ib_poses, paper, title in (
-        (tumble, grids["tumble"][1], PAPER_IB, "Table Ib: tumble, robot-contact graph"),
-        (shelf, grids["shelf"][1], PAPER_IIIB, "Table IIIb: shelf, robot-contact graph"),
+    for scenario, ib_poses, paper, title, table in (
+        (tumble, grids["tumble"][1], PAPER_IB, "Table Ib: tumble, robot-contact graph", "Ib"),
+        (shelf, grids["shelf"][1], PAPER_IIIB, "Table IIIb: shelf, robot-contact graph", "IIIb"),
     ):
+        if not cfg.runs(table):
+            continue
+        rep.owner = table
         n_ops, rows = table_b(scenario, contact_paths[scenario.name], ib_poses, discs, cfg, step)
         measured[f"{scenario.name}_b"] = dict(rows)
         rep.table(
@@ -213,14 +236,39 @@ def run(
                 for d, r in rows
             ],
         )
-    cells = table_2(
-        tumble,
-        contact_paths["tumble"],
-        cfg.table2_poses[:1] if cfg.quick else cfg.table2_poses,
-        discs,
-        cfg,
-        step,
-    )
+    cells = {}
+    if cfg.runs("II"):
+        rep.owner = "II"
+        cells = table_2(
+            tumble,
+            contact_paths["tumble"],
+            cfg.table2_poses[:1] if cfg.quick else cfg.table2_poses,
+            discs,
+            cfg,
+            step,
+        )
+        table_2_report(rep, cells, cfg)
+    if cfg.runs("targets"):
+        rep.owner = "targets"
+        rows = speed_targets(cells, measured, shelf, contact_paths["shelf"], step)
+        if cfg.quick:  # a smoke run: three fingers at 12, four within a short cap
+            d3, d4, caps = 12, 12, (60.0, 10.0)
+        else:
+            d3, d4 = cfg.fingers_discretization, cfg.four_fingers_discretization
+            caps = cfg.fingers_caps_s
+        rows += fingers_rows(tumble, d3, d4, caps, step)
+        rows.append(process_row(cfg.models / "tumble.yaml", cfg.process_runs, step))
+        speed_target_table(rep, rows, cal, missing_tables(cfg))
+    return _finish(cfg, rep, t_start, cal)
+
+
+def missing_tables(cfg: BenchConfig) -> list[str]:
+    """The tables the speed targets take rows from that the run does not make."""
+    return [t for t in ("Ib", "IIIa", "IIIb", "II") if not cfg.runs(t)]
+
+
+def table_2_report(rep: Report, cells: dict, cfg: BenchConfig) -> None:
+    """Table II beside the paper's numbers."""
     rows = []
     for (k, d), c in cells.items():
         pc = PAPER_II[(k, d)]
@@ -272,14 +320,14 @@ def run(
         ],
         rows,
     )
-    speed_target_table(
-        rep, speed_targets(cells, measured, shelf, contact_paths["shelf"], step), cal
-    )
-    return _finish(cfg, rep, t_start)
 
 
-def _finish(cfg: BenchConfig, rep: Report, t_start: float) -> str:
-    rep.text(f"Whole benchmark: {time.perf_counter() - t_start:.0f} s.")
+def _finish(cfg: BenchConfig, rep: Report, t_start: float, cal: Calibration) -> str:
+    whole = time.perf_counter() - t_start
+    if cfg.tables is not None:
+        return _finish_alone(cfg, rep, whole, cal)
+    rep.owner = None
+    rep.text(f"Whole benchmark: {whole:.0f} s.")
     doc = "\n\n".join(rep.sections) + "\n"
     kept = kept_sections(cfg.out, EXTRA_SECTIONS)  # e.g. the family benchmark's
     if kept:
@@ -289,4 +337,33 @@ def _finish(cfg: BenchConfig, rep: Report, t_start: float) -> str:
 
         write_atomic(cfg.out, doc)
         print(f"wrote {cfg.out}", file=sys.stderr)
+    return doc
+
+
+def alone_line(cfg: BenchConfig, cal: Calibration, whole_s: float) -> str:
+    """The line a table made alone carries under its title: its command, date and
+    calibration (the file's header describes the run that made the other tables)."""
+    now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    return (
+        f"*Made alone: `{cfg.command}`, {now}, {whole_s:.0f} s; calibration: Clarabel "
+        f"reference solve {cal.clarabel.describe()}, pymunk reference query "
+        f"{cal.pymunk.describe()} (the header's run made the other tables).*"
+    )
+
+
+def _finish_alone(cfg: BenchConfig, rep: Report, whole_s: float, cal: Calibration) -> str:
+    """The tables asked for (header first), written into ``cfg.out`` in place of the same
+    tables there (appended where the file has none), the rest of the file kept."""
+    line = alone_line(cfg, cal, whole_s)
+    texts: dict[str, str] = {}
+    for owner, text in zip(rep.owners, rep.sections, strict=True):
+        if owner is not None:
+            texts[owner] = texts[owner] + "\n\n" + text if owner in texts else text
+    for owner, text in texts.items():
+        title, _, rest = text.partition("\n")
+        texts[owner] = f"{title}\n\n{line}\n{rest}"
+    doc = "\n\n".join([rep.sections[0], *texts.values()]) + "\n"
+    if cfg.out is not None:
+        replace_tables(cfg.out, list(texts.values()), "\n\n".join(rep.sections[:1]))
+        print(f"wrote {', '.join(texts)} into {cfg.out}", file=sys.stderr)
     return doc

@@ -14,10 +14,25 @@ from typing import Any
 
 @dataclass
 class Report:
-    """The Markdown document being built and the lines printed."""
+    """The Markdown document being built and the lines printed.
+
+    Attributes:
+        sections: the document's pieces, in order.
+        log: prints each piece as it comes.
+        owner: the table (a name of :data:`~hierplan.bench.config.TABLES`) the next pieces
+            belong to (``None``: the header and the closing line).
+        owners: each section's owner.
+    """
 
     sections: list[str] = field(default_factory=list)
     log: Callable[[str], None] = print
+    owner: str | None = None
+    owners: list[str | None] = field(default_factory=list)
+
+    def _add(self, text: str) -> None:
+        self.sections.append(text)
+        self.owners.append(self.owner)
+        self.log("\n" + text + "\n")
 
     def table(
         self, title: str, note: str, header: Sequence[str], rows: list[Sequence[Any]]
@@ -27,13 +42,15 @@ class Report:
         lines.append("|" + "|".join("---:" if i else "---" for i in range(len(header))) + "|")
         for r in rows:
             lines.append("| " + " | ".join(_cell(x) for x in r) + " |")
-        text = "\n".join(lines)
-        self.sections.append(text)
-        self.log("\n" + text + "\n")
+        self._add("\n".join(lines))
 
     def text(self, text: str) -> None:
+        self._add(text)
+
+    def header(self, text: str) -> None:
+        """The document's header (owned by no table), not printed (the run prints it)."""
         self.sections.append(text)
-        self.log("\n" + text + "\n")
+        self.owners.append(None)
 
 
 def _cell(x: Any) -> str:
@@ -95,3 +112,35 @@ def kept_sections(path: Path | None, names: Sequence[str]) -> str:
         if m:
             out.append(m.group(0) + "\n")
     return "\n".join(out)
+
+
+def replace_tables(path: Path, sections: Sequence[str], header: str) -> None:
+    """Writes the benchmark ``sections`` (each starting with its ``### title`` line) into the
+    Markdown file ``path`` in place of the sections of the same title there, each of which runs
+    to the next heading, ``<!--`` marker or ``Whole benchmark`` line; a section the file lacks
+    goes before the first ``Whole benchmark`` line or marker (or at the end), and a missing
+    file is ``header`` and the sections. The rest of the file is kept. Atomic."""
+    from hierplan.io import write_atomic
+
+    if not path.is_file():
+        write_atomic(path, "\n\n".join([header, *sections]) + "\n")
+        return
+    lines = path.read_text(encoding="utf-8").split("\n")
+
+    def ends(line: str) -> bool:
+        return line.startswith(("#", "<!--", "Whole benchmark"))
+
+    for text in sections:
+        title = text.partition("\n")[0]
+        new = text.strip("\n").split("\n") + [""]
+        if title in lines:
+            i = lines.index(title)
+            j = next((k for k in range(i + 1, len(lines)) if ends(lines[k])), len(lines))
+            lines[i:j] = new
+        else:
+            j = next(
+                (k for k, line in enumerate(lines) if line.startswith(("<!--", "Whole bench"))),
+                len(lines),
+            )
+            lines[j:j] = new
+    write_atomic(path, "\n".join(lines))

@@ -13,9 +13,10 @@ we varied ...").
   combined graph's nodes and its time including pose sampling. The combined planner gets
   ``combined_cap_s`` per cell; unfinished cells are ``None`` (``*`` in the table, as in the
   paper).
-* **Speed targets** (:func:`speed_targets`): this implementation's time targets beside the
-  measured cells and the paper's, in seconds (:mod:`hierplan.bench.calibration` adds the
-  measured figures in its units).
+* **Speed targets** (:func:`speed_targets`, :func:`fingers_rows`, :func:`process_row`): this
+  implementation's time targets beside the measured cells and the paper's, in seconds
+  (:mod:`hierplan.bench.calibration` adds the measured figures in its units); more fingers and
+  the whole command are measured here.
 
 Each returns rows of measured figures; :mod:`hierplan.bench.paper_tables` puts them beside the
 paper's numbers. The cells of a table (one setting each: :func:`cell_a`, :func:`cell_b`,
@@ -197,7 +198,98 @@ def table_2(scenario, cpath, poses_grid, discs, cfg, step) -> dict[tuple[int, in
     return dict(zip(keys, rows, strict=True))
 
 
+def fingers_rows(scenario, d3: int, d4: int, caps: tuple[float, float], step) -> list[list[Any]]:  # noqa: ANN001
+    """The speed targets of more fingers (issue's item 2) on ``scenario`` (the tumble) at its
+    own settings: three fingers at discretisation ``d3`` within 3x the robot-contact stage of
+    two fingers at ``d3`` in the same run, and a whole plan with four fingers at ``d4`` within
+    5 s. ``caps`` are the time limits of the three- and four-finger plans; a plan not made
+    within its cap is a ``None`` (``*``) figure and its row says why."""
+    from dataclasses import replace
+
+    from hierplan.planners import plan
+
+    def run(fingers: int, d: int, cap: float | None):  # noqa: ANN202
+        step(f"{scenario.name}: {fingers} fingers, discretization {d}")
+        sc = replace(scenario, robot=replace(scenario.robot, fingers=fingers))
+        return plan(sc, surface_discretization=d, time_limit_s=cap)
+
+    def why(res, cap: float) -> str:  # noqa: ANN001
+        if res:
+            return ""
+        if res.status.value == "timeout":
+            return f"; no plan within the cap of {cap:g} s"
+        return f"; {res.status.value} ({res.stage})"
+
+    two = run(2, d3, None)
+    three = run(3, d3, caps[0])
+    four = run(4, d4, caps[1])
+    t2 = two.stats.robot_contact.time_s if two else None
+    name = scenario.name
+    return [
+        [
+            f"{name} robot-contact stage, 3 fingers, discretization {d3} (target: 3x the "
+            f"2-finger stage in the same run, {t2:.2f} s){why(three, caps[0])}"
+            if t2 is not None
+            else f"{name} robot-contact stage, 3 fingers, discretization {d3} (no 2-finger "
+            f"plan{why(two, 0.0)})",
+            3.0 * t2 if t2 is not None else None,
+            three.stats.robot_contact.time_s if three else None,
+            "-",
+        ],
+        [
+            f"{name} whole plan, 4 fingers, discretization {d4}{why(four, caps[1])}",
+            5.0,
+            four.stats.total_time_s if four else None,
+            "-",
+        ],
+    ]
+
+
+def process_row(path, runs: int, step) -> list[Any]:  # noqa: ANN001
+    """The speed target of the whole command (issue's item 3): ``hierplan plan PATH --out DIR
+    --quiet`` run ``runs`` times as a new process of this Python, each timed from start to exit
+    (wall clock), against 1.25x the stages' total its plan file reports (``stats.total_time_s``);
+    medians of the runs. The process imports the same ``hierplan`` package as this one."""
+    import json
+    import os
+    import subprocess
+    import sys
+    import tempfile
+    import time
+    from pathlib import Path
+
+    import hierplan
+
+    env = dict(os.environ)
+    root = str(Path(hierplan.__file__).resolve().parents[1])
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+    walls, stages = [], []
+    for i in range(runs):
+        step(f"{Path(path).stem}: 'hierplan plan' as a process, run {i + 1} of {runs}")
+        with tempfile.TemporaryDirectory() as out:
+            cmd = [sys.executable, "-m", "hierplan", "plan", str(path), "--out", out, "--quiet"]
+            t0 = time.perf_counter()
+            done = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
+            wall = time.perf_counter() - t0
+            if done.returncode != 0:
+                raise RuntimeError(f"{' '.join(cmd)}: exit {done.returncode}: {done.stderr}")
+            data = json.loads((Path(out) / "plan.json").read_text(encoding="utf-8"))
+        walls.append(wall)
+        stages.append(float(data["stats"]["total_time_s"]))
+    stage = statistics.median(stages)
+    return [
+        f"`hierplan plan {Path(path).name} --quiet` as a process, median of {runs} (target: "
+        f"1.25x its stages' total, median {stage:.2f} s)",
+        1.25 * stage,
+        statistics.median(walls),
+        "-",
+    ]
+
+
 def speed_targets(cells, measured, shelf, shelf_path, step) -> list[list[Any]]:  # noqa: ANN001
+    """The speed targets measured by the tables run (``cells`` of Table II, ``measured`` of
+    the others; rows of a table not run are left out) and the shelf planner on its fixed
+    path."""
     from hierplan.planners import plan
 
     rows = []
@@ -214,7 +306,7 @@ def speed_targets(cells, measured, shelf, shelf_path, step) -> list[list[Any]]: 
     comb = [c["comb_time"] for c in cells.values()]
     if comb:
         worst = None if any(t is None for t in comb) else max(comb)
-        rows.append(["tumble combined, slowest Table II cell", 120.0, worst, "3 cells > 3 h"])
+        rows.append(["tumble combined, slowest Table II cell", 60.0, worst, "3 cells > 3 h"])
     tumble_b = measured.get("tumble_b", {})
     if tumble_b:
         d = max(tumble_b)

@@ -249,7 +249,10 @@ def process_row(path, runs: int, step) -> list[Any]:  # noqa: ANN001
     """The speed target of the whole command (issue's item 3): ``hierplan plan PATH --out DIR
     --quiet`` run ``runs`` times as a new process of this Python, each timed from start to exit
     (wall clock), against 1.25x the stages' total its plan file reports (``stats.total_time_s``);
-    medians of the runs. The process imports the same ``hierplan`` package as this one."""
+    medians of the runs. The process imports the same ``hierplan`` package as this one, with
+    Python's bytecode cache as an installed package has it (in a temporary folder, written by
+    one untimed run before the timed ones, whatever ``PYTHONDONTWRITEBYTECODE`` says here:
+    without it every run compiles the package's modules again)."""
     import json
     import os
     import subprocess
@@ -260,22 +263,26 @@ def process_row(path, runs: int, step) -> list[Any]:  # noqa: ANN001
 
     import hierplan
 
-    env = dict(os.environ)
     root = str(Path(hierplan.__file__).resolve().parents[1])
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
     walls, stages = [], []
-    for i in range(runs):
-        step(f"{Path(path).stem}: 'hierplan plan' as a process, run {i + 1} of {runs}")
-        with tempfile.TemporaryDirectory() as out:
-            cmd = [sys.executable, "-m", "hierplan", "plan", str(path), "--out", out, "--quiet"]
-            t0 = time.perf_counter()
-            done = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
-            wall = time.perf_counter() - t0
-            if done.returncode != 0:
-                raise RuntimeError(f"{' '.join(cmd)}: exit {done.returncode}: {done.stderr}")
-            data = json.loads((Path(out) / "plan.json").read_text(encoding="utf-8"))
-        walls.append(wall)
-        stages.append(float(data["stats"]["total_time_s"]))
+    with tempfile.TemporaryDirectory() as cache:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+        env["PYTHONPYCACHEPREFIX"] = cache
+        for i in range(runs + 1):
+            what = "untimed first run" if i == 0 else f"run {i} of {runs}"
+            step(f"{Path(path).stem}: 'hierplan plan' as a process, {what}")
+            with tempfile.TemporaryDirectory() as out:
+                cmd = [sys.executable, "-m", "hierplan", "plan", str(path), "--out", out, "--quiet"]
+                t0 = time.perf_counter()
+                done = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
+                wall = time.perf_counter() - t0
+                if done.returncode != 0:
+                    raise RuntimeError(f"{' '.join(cmd)}: exit {done.returncode}: {done.stderr}")
+                data = json.loads((Path(out) / "plan.json").read_text(encoding="utf-8"))
+            if i:
+                walls.append(wall)
+                stages.append(float(data["stats"]["total_time_s"]))
     stage = statistics.median(stages)
     return [
         f"`hierplan plan {Path(path).name} --quiet` as a process, median of {runs} (target: "

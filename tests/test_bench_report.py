@@ -116,7 +116,9 @@ def test_a_run_of_one_table_writes_only_that_table(tmp_path):
     models = tmp_path / "models"
     models.mkdir()
     for name in ("tumble", "shelf"):
-        (models / f"{name}.yaml").write_text(PUSH.read_text())
+        (models / f"{name}.yaml").write_text(
+            PUSH.read_text().replace("name: push", f"name: {name}")
+        )
     out = tmp_path / "benchmarks.md"
     out.write_text(OLD)
     cfg = BenchConfig(
@@ -137,6 +139,15 @@ def test_a_run_of_one_table_writes_only_that_table(tmp_path):
     assert "*Made alone: `hierplan bench --tables e2e`" in section
     assert "| tumble | success |" in section and "Contact-state paths held fixed" in section
     assert doc.startswith("# Benchmarks: the paper's Tables I-III") and "### Table Ia" not in doc
+    # a table the file lacks goes before its closing line; the end-to-end plans, run, not shown
+    command = "hierplan bench --tables IIIb --quick"
+    cfg = BenchConfig(models=models, out=out, command=command, tables=("IIIb",), quick=True)
+    doc = run(cfg, log=lambda _: None, calibration=FAKE)
+    assert "### End to end" not in doc and "### Table IIIb: shelf, robot-contact graph" in doc
+    again = out.read_text()
+    assert again.split("### Table Ia")[0] == text.split("### Table Ia")[0]
+    assert "old targets\n\n### Table IIIb: shelf, robot-contact graph\n\n*Made alone: " in again
+    assert "| 12 |" in again.split("### Table IIIb")[1].split("Whole benchmark: 330 s.")[0]
 
 
 def test_the_speed_targets_of_more_fingers_and_of_the_process_have_their_rows():

@@ -129,7 +129,8 @@ def run(
         if not res:
             log(f"{name}: no plan ({res.stage}: {res.reason}); the tables need one")
     rep.owner = "e2e"
-    rep.table(
+    shown = rep if cfg.runs("e2e") else Report(log=lambda _: None)  # always run, shown if asked
+    shown.table(
         "End to end (object contacts to robot contacts, with backtracking)",
         "The scenario's own settings (5 poses per state, discretization 12). The contact path "
         "found here is held fixed in the tables below.",
@@ -165,7 +166,7 @@ def run(
         "assignments; *nodes in path* is the number of plan steps. The combined graph has a node "
         "per pose of the OPG (waypoints included) and per assignment.",
     ]
-    rep.text("\n".join(notes))
+    shown.text("\n".join(notes))
     if not all(contact_paths.values()):
         return _finish(cfg, rep, t_start, cal)
 

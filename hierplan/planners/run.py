@@ -290,10 +290,16 @@ def contact_paths(
         yield list(contact_path), Guidance()
         return
     free = oc.transitions.free if oc.transitions is not None else None
-    grasp = graspable(run.scenario)
-    never = grasp is not None and grasp.closing_pairs == 0  # type: ignore[attr-defined]
+    tests: list = []  # the graspability test, built when a path first has a free piece
+
+    def grasp_test() -> Callable[[Any], bool] | None:
+        if not tests:
+            tests.append(graspable(run.scenario))
+        return tests[0]
+
     for pieces in oc.piece_paths(banned, banned_edges, run.clock.expired):
-        if never and any(not p.state for p in pieces):
+        grasp = grasp_test() if any(not p.state for p in pieces) else None
+        if grasp is not None and grasp.closing_pairs == 0:  # type: ignore[attr-defined]
             run.ungraspable_paths += 1  # the robot can hold the object nowhere: skip
             continue
         if free is None:

@@ -412,12 +412,17 @@ def test_compact_graph_is_the_networkx_graph_and_searched_alike(tumble, fingers,
     margins)."""
     sc = replace(tumble, robot=replace(tumble.robot, fingers=fingers))
     poses, motions = tumble_path(sc, 3)
-    r = plan_robot_contacts(
-        sc, poses, motions, surface_discretization=count, margins=Margins.none()
-    )
-    assert r
-    C, H = r.rcg, r.graph
-    assert list(C.labels()) == list(H.nodes) and C.number_of_nodes() == r.counts.nodes
+    if fingers == 2:
+        r = plan_robot_contacts(
+            sc, poses, motions, surface_discretization=count, margins=Margins.none()
+        )
+        assert r
+        C, H = r.rcg, r.graph
+        assert C.number_of_nodes() == r.counts.nodes
+    else:  # the stage searches finger sets from three fingers on: the arrangement graph
+        C = _built_graph(sc, count, Margins.none())[1]
+        H = C.to_networkx()
+    assert list(C.labels()) == list(H.nodes)
     assert C.number_of_edges() == H.number_of_edges()
     assert all(C.node_id(v) == i for i, v in enumerate(H.nodes))
     assert (0, (0,) * fingers) not in C and (len(poses), (None,) * fingers) not in C
@@ -433,9 +438,10 @@ def test_compact_graph_is_the_networkx_graph_and_searched_alike(tumble, fingers,
             assert C.fewest_steps_path(start, target, cost) == fewest_steps_path(
                 H, start, target, cost
             )
-    assert [(s.pose_index, s.finger_points) for s in r.steps] == fewest_steps_path(
-        H, start, goal, finger_count
-    )
+    if fingers == 2:
+        assert [(s.pose_index, s.finger_points) for s in r.steps] == fewest_steps_path(
+            H, start, goal, finger_count
+        )
     assert C.descendants(start) == nx.descendants(H, start)
     assert C.farthest_pose(start) == len(poses) - 1
 

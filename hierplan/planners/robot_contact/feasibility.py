@@ -270,6 +270,38 @@ class Context:
                 pd.solutions[fs] = memo[("sol", fs)] = sol
                 pd.stable[fs] = memo[fs] = self.count(sol)
 
+    def stable(self, pd: PoseData, fs: FingerSet) -> bool:
+        """Whether the accessible finger set ``fs`` is stabilisable at pose ``pd``, decided as
+        :meth:`classify` decides it (shared answer, a stabilisable subset, a bound, a solve),
+        every subset decided first; ``pd.stable`` keeps every answer. For the
+        search that asks only of the sets it reaches."""
+        known = pd.stable.get(fs)
+        if known is not None:
+            return known
+        memo = self.stable_memo(pd)
+        shared = memo.get(fs)
+        if shared is not None:
+            pd.stable[fs] = shared
+            self.reused += 1
+            sol = memo.get(("sol", fs))
+            if sol is not None:
+                pd.shared[fs] = sol
+            return shared
+        # every subset decided (not only until one holds), as classify does: the margins the
+        # search reads for an inferred set are its subsets'
+        if any([self.stable(pd, fs[:i] + fs[i + 1 :]) for i in range(len(fs))]):
+            pd.stable[fs] = True
+            self.inferred += 1
+            return True
+        if pd.bound.refutes(fs):
+            pd.stable[fs] = False
+            self.refuted += 1
+            return False
+        sol = self.stabilize(pd, fs)
+        pd.solutions[fs] = memo[("sol", fs)] = sol
+        pd.stable[fs] = memo[fs] = self.count(sol)
+        return pd.stable[fs]
+
     def force_closure(self, fs: FingerSet) -> bool:
         if fs not in self._fc:
             self._fc[fs] = len(fs) > 0 and is_force_closure(

@@ -508,6 +508,38 @@ class RobotContactGraph:
             return None
         return [self.label(v) for v in path]
 
+    def weigh(
+        self,
+        edge_cost: Callable[[int, int, dict[str, Any]], float] | None = None,
+        edge_cost_max: float = 1.0,
+    ) -> None:
+        """Writes the weight :meth:`fewest_steps_path` gives every edge (finger counts as node
+        costs) on :meth:`digraph`'s edges as attribute ``weight``, for
+        :meth:`weighted_path`: the same floats, computed once instead of at every relaxation
+        of every search."""
+        cost = self.finger_counts().tolist()
+        n = max(cost, default=0.0)
+        w_e = (n + 1.0) * edge_cost_max if edge_cost is not None else 0.0
+        big = 1.0 + len(cost) * (n + w_e)
+        k = n + 1.0
+        for u, v, d in self.digraph().edges(data=True):
+            if edge_cost is None:
+                d["weight"] = big + cost[v]
+            else:
+                d["weight"] = big + k * edge_cost(u, v, d) + cost[v]
+
+    def weighted_path(self, source: Node, target: Node) -> list[Node] | None:
+        """:meth:`fewest_steps_path` with the weights :meth:`weigh` wrote (``networkx``
+        Dijkstra on attribute ``weight``): the same path. ``None`` if there is none."""
+        s, t = self.node_id(source), self.node_id(target)
+        if s is None or t is None:
+            return None
+        try:
+            path = nx.dijkstra_path(self.digraph(), s, t, weight="weight")
+        except nx.NetworkXNoPath:
+            return None
+        return [self.label(v) for v in path]
+
     def to_networkx(self) -> nx.DiGraph:
         """The graph as a ``networkx.DiGraph``, nodes and edges added in the order they were
         added here (so with the same successor order)."""

@@ -68,6 +68,7 @@ from hierplan.planners.robot_contact.result import (
     RobotContactStep,
     StepKind,
 )
+from hierplan.planners.robot_contact.sets import FingerSetGraph, verified_set_path
 from hierplan.programs.force_feasibility import ForceFeasibilitySolver, ForceSolution
 
 if TYPE_CHECKING:
@@ -197,12 +198,15 @@ def _plan_at(
     solved0, clar0, total0 = solver.programs_solved, solver.clarabel_time_s, solver.total_time_s
     ctx = Context(scenario, points, finger_radius, solver, Budget(time_limit_s), margins)
     n = scenario.robot.fingers
-    G = RobotContactGraph(n)
+    by_sets = n >= SET_SEARCH_FINGERS
+    G: RobotContactGraph | FingerSetGraph = RobotContactGraph(n)
     pds: list[PoseData] = []
     transfers: list[Transfer] = []
     counts = {"transit": 0, "transfer": 0}
 
     def finish(status: RobotContactStatus, reason: str, steps: list[RobotContactStep]):
+        if isinstance(G, FingerSetGraph):
+            counts["transit"], counts["transfer"] = G.transit_edges, G.transfer_edges
         c = RobotContactCounts(
             nodes=G.number_of_nodes(),
             transit_edges=counts["transit"],
@@ -224,15 +228,21 @@ def _plan_at(
     try:
         for j, pn in enumerate(poses):
             pd = ctx.pose_data(j, pn.pose, pn.state)
-            ctx.classify(pd, n)
+            if not by_sets:  # the finger-set graph decides the sets it reaches, when it does
+                ctx.classify(pd, n)
             pds.append(pd)
-            add_pose_nodes(G, pd, n, counts)
+            if not by_sets:
+                add_pose_nodes(G, pd, n, counts)
             if ctx.budget.expired():
                 raise BudgetExpiredError
         for j, m in enumerate(motions):
             tr = transfer_setup(ctx, j, pds[j], m)
             transfers.append(tr)
-            add_transfer_edges(ctx, G, tr, pds[j], pds[j + 1], n, counts)
+            if not by_sets:
+                add_transfer_edges(ctx, G, tr, pds[j], pds[j + 1], n, counts)
+        if by_sets:
+            cost = None if ctx.margins.is_none else _step_cost_of(ctx, pds, transfers)
+            G = FingerSetGraph(ctx, pds, transfers, cost, n)
     except BudgetExpiredError:
         return finish(
             RobotContactStatus.TIMEOUT,
@@ -256,7 +266,10 @@ def _plan_at(
                 [],
             )
     try:
-        path = verified_path(ctx, G, start, goal, pds, transfers)
+        if isinstance(G, FingerSetGraph):
+            path = verified_set_path(ctx, G)
+        else:
+            path = verified_path(ctx, G, start, goal, pds, transfers)
     except BudgetExpiredError:
         return finish(
             RobotContactStatus.TIMEOUT,
@@ -282,6 +295,13 @@ def _plan_at(
             [],
         )
     return finish(RobotContactStatus.FOUND, "", steps)
+
+
+SET_SEARCH_FINGERS = 3
+"""From this many fingers on, the stage searches the finger-set graph
+(:class:`~hierplan.planners.robot_contact.sets.FingerSetGraph`, grown lazily by A*) instead of
+the graph of ordered arrangements: same steps and cost, ties possibly broken otherwise, so the
+two-finger plans keep the arrangement graph."""
 
 
 def finger_count(v: Node) -> int:
@@ -373,8 +393,9 @@ def verified_path(
                 c = seen[key] = of(pose[b], sets[b], d)
             return c
 
+    G.weigh(cost)  # once: the removals below leave the other edges' weights as they are
     while True:
-        path = G.fewest_steps_path(start, goal, None, cost)
+        path = G.weighted_path(start, goal)
         if path is None or ctx.margins.transfer_poses <= 1:
             return path
         bad = None
@@ -417,37 +438,37 @@ def _step_cost_of(
     ctx: Context, pds: Sequence[PoseData], transfers: Sequence[Transfer]
 ) -> Callable[[int, FingerSet, dict[str, Any]], float]:
     """:func:`step_cost` of an edge into finger set ``fs`` at pose ``j`` with attributes ``d``:
-    ``of(j, fs, d)``."""
+    ``of(j, fs, d)``. Memoised per pose or motion and finger set, subsets included."""
     memo: dict[tuple, float] = {}
 
-    def margins_of(sols: dict[FingerSet, ForceSolution], fs: FingerSet) -> float:
-        sol = sols.get(fs)
+    def margins_of(src: PoseData | Transfer, tag: tuple, fs: FingerSet) -> float:
+        key = (*tag, fs)
+        c = memo.get(key)
+        if c is not None:
+            return c
+        sol = src.solutions.get(fs)
+        if sol is None:
+            sol = src.shared.get(fs)
         if sol is not None and sol.feasible:
-            return margin_shortfall(solution_margins(ctx, sol))
-        best = None
-        for i in range(len(fs)):
-            c = margins_of(sols, fs[:i] + fs[i + 1 :]) if fs else None
-            best = c if best is None else min(best, c)
-        return 0.0 if best is None else best
+            c = margin_shortfall(solution_margins(ctx, sol))
+        elif fs:
+            c = min(margins_of(src, tag, fs[:i] + fs[i + 1 :]) for i in range(len(fs)))
+        else:
+            c = 0.0
+        memo[key] = c
+        return c
 
     def of(j: int, fs: FingerSet, d: dict[str, Any]) -> float:
-        transfer = d.get("kind") == "transfer"
-        key = ("t", d["motion"], fs) if transfer else ("p", j, fs)
-        c = memo.get(key)
-        if c is None:
-            if transfer:
-                tr = transfers[d["motion"]]
-                sols = {**tr.shared, **tr.solutions}
-            else:
-                sols = {**pds[j].shared, **pds[j].solutions}
-            c = memo[key] = margins_of(sols, fs)
-        return c
+        if d.get("kind") == "transfer":
+            motion = d["motion"]
+            return margins_of(transfers[motion], ("t", motion), fs)
+        return margins_of(pds[j], ("p", j), fs)
 
     return of
 
 
 def _no_path_reason(
-    G: RobotContactGraph,
+    G: RobotContactGraph | FingerSetGraph,
     start: Node,
     transfers: list[Transfer],
     pds: list[PoseData],
@@ -455,6 +476,8 @@ def _no_path_reason(
 ) -> str:
     reach = G.descendants(start) | {start}
     far = max(j for j, _ in reach)
+    if isinstance(G, FingerSetGraph) and far < len(pds) - 1:
+        G.settle_transfers(far)  # the reasons below read every set's answer
     if far == len(pds) - 1:
         return (
             "the goal pose is reached but never with every finger released (no transit to the "

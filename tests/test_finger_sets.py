@@ -9,6 +9,7 @@ import itertools
 import math
 from dataclasses import dataclass, replace
 
+import networkx as nx
 import numpy as np
 import pytest
 
@@ -182,3 +183,28 @@ def test_more_fingers_plan_and_validate(tumble, fingers):
         pts = [f.point for f in st.fingers if f is not None]
         assert len(st.fingers) == fingers and len(pts) == len(set(pts))
     assert hierplan.check(sc, r)
+
+
+@pytest.mark.parametrize("margins", MARGINS, ids=["none", "margins"])
+def test_heuristic_is_consistent_so_astar_finds_the_least_weight(tumble, margins):
+    """Over the whole grown graph of a longer turn (points lost to the pivot's contact on
+    the way), the A* heuristic is zero at the goal and never drops by more than an edge's
+    weight: consistent, hence a lower bound, and the path found weighs what Dijkstra's does."""
+    sc = _with_fingers(tumble, 3)
+    poses, motions = _tumble_path(sc, 8)
+    r = plan_robot_contacts(sc, poses, motions, surface_discretization=8, margins=margins)
+    assert r
+    G = r.rcg
+    source, goal = (0, ()), (G.last, ())
+    G.descendants((0, (None,) * 3))
+    assert G.heuristic(goal, goal) == 0.0
+    lost = set()
+    for (j, fs), succ in list(G.succ.items()):
+        for v, d in succ.items():
+            assert G.heuristic((j, fs), goal) <= d["weight"] + G.heuristic(v, goal) + 1e-6
+        lost |= {p for p in fs if not all(pd.accessible[p] for pd in G.pds[j:])}
+    assert lost  # some states hold points a later pose makes inaccessible
+    H = nx.DiGraph((u, v, {"weight": d["weight"]}) for u, s in G.succ.items() for v, d in s.items())
+    sets = [(j, set_of(c)) for j, c in r.path]
+    weight = sum(G.succ[u][v]["weight"] for u, v in itertools.pairwise(sets))
+    assert weight == pytest.approx(nx.dijkstra_path_length(H, source, goal), rel=1e-12)

@@ -156,13 +156,20 @@ class Context:
         self._n_O = np.array([p.n_O for p in points]).reshape(-1, 2)
         self._fc: dict[FingerSet, bool] = {}
         self._stable_memo: dict[tuple, dict[FingerSet, bool]] = {}
+        self._memo_of: dict[int, tuple[PoseData, dict]] = {}  # id(pose data) -> its memo
         self._transfer_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self._sample_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self.reused = 0
 
     def stable_memo(self, pd: PoseData) -> dict[FingerSet, bool]:
         """The stabilisability answers shared by every pose with the same :func:`force_key`."""
-        return self._stable_memo.setdefault(force_key(pd.X, pd.env), {})
+        memo = self._memo_of.get(id(pd))
+        if memo is None or memo[0] is not pd:
+            memo = self._memo_of[id(pd)] = (
+                pd,
+                self._stable_memo.setdefault(force_key(pd.X, pd.env), {}),
+            )
+        return memo[1]
 
     def transfer_memo(self, tr: Transfer, pd: PoseData) -> dict[FingerSet, bool] | None:
         """The transfer answers shared by every motion with the same :func:`force_key` (start

@@ -43,6 +43,7 @@ from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import networkx as nx
+import numpy as np
 
 from hierplan.planners.robot_contact.discretization import Fingers, FingerSet, Node
 from hierplan.planners.robot_contact.feasibility import (
@@ -52,6 +53,12 @@ from hierplan.planners.robot_contact.feasibility import (
     samples_feasible,
     transfer_feasible,
 )
+
+BOUND_FINGERS = 1
+"""The heuristic's cost of a transfer is the least over the sets of up to this many fingers
+that make it (each tested on every motion), and one finger more for larger sets."""
+
+_NEVER = 1 << 30
 
 SetNode = tuple[int, FingerSet]
 """A node of :class:`FingerSetGraph`: pose index and finger set (sorted point indices)."""
@@ -152,6 +159,17 @@ class FingerSetGraph(nx.DiGraph):
         # larger than any simple path's summed costs (the graph has at most this many nodes)
         self.big = 1.0 + 2.0 * sets * (top + w_e)
         self._transit_edge: dict[SetNode, dict[str, Any]] = {}
+        # the first pose at which the empty set can make every transfer left
+        self._empty_from = self.last
+        while self._empty_from > 0 and self._empty_moves(self._empty_from - 1):
+            self._empty_from -= 1
+        # per pose j: point -> first later pose where it is inaccessible
+        self._lost: list[dict[int, int]] = [{} for _ in pds]
+        for j in range(self.last - 1, -1, -1):
+            lost = dict(self._lost[j + 1])
+            for p in np.flatnonzero(~pds[j + 1].accessible):
+                lost[int(p)] = j + 1
+            self._lost[j] = lost
         need = [self._least_transfer_cost(j) for j in range(self.last)]
         self._h_cost = [float(sum(need[j:])) for j in range(self.last + 1)]
         for v in ((0, ()), (self.last, ())):
@@ -160,12 +178,24 @@ class FingerSetGraph(nx.DiGraph):
 
     # ------------------------------------------------------------------------ the search
 
+    def _steps_left(self, j: int, fs: FingerSet) -> int:
+        """A lower bound of the steps from ``(j, fs)`` to the goal: the transfers left, one
+        transit to release the fingers, and one more when ``fs`` cannot be carried to the end
+        (a point of it inaccessible at a later pose) before the empty set can make every
+        transfer left; for the empty set, two transits when it cannot make them all."""
+        left = self.last - j
+        if not fs:
+            return left if j >= self._empty_from else left + 2
+        gone = self._lost[j]
+        k = min((gone.get(p, _NEVER) for p in fs), default=_NEVER)
+        return left + (2 if k - 1 < self._empty_from else 1)
+
     def heuristic(self, v: SetNode, target: SetNode) -> float:
         """A lower bound of the weight from ``v`` to the goal (pose ``m``, no fingers): a step
         per transfer left and one to release the fingers, and the fewest fingers of each
         transfer left (each enters a state with that many). Consistent with the weights."""
         j, fs = v
-        return self.big * (self.last - j + (1 if fs else 0)) + self._h_cost[j]
+        return self.big * self._steps_left(j, fs) + self._h_cost[j]
 
     def path(self, source: SetNode, target: SetNode) -> list[SetNode] | None:
         """A path of least weight from ``source`` to ``target`` (``networkx.astar_path`` with
@@ -193,15 +223,22 @@ class FingerSetGraph(nx.DiGraph):
             known = self.ctx.stable(self.pds[j], fs)
         return known
 
+    def _empty_moves(self, j: int) -> bool:
+        """Whether the empty set makes transfer ``j`` (a node at both poses)."""
+        return self._common(j, ()) and self.transfer_ok(j, ())
+
     def _least_transfer_cost(self, j: int) -> float:
         """A lower bound of the cost (fingers plus ``(n + 1)`` shortfall) of the state any
-        transfer along motion ``j`` enters: the least over the empty set and the single
-        fingers that make it, and 2 for the sets of two fingers or more (not tested)."""
-        best = 2.0
+        transfer along motion ``j`` enters: the least over the sets of up to
+        :data:`BOUND_FINGERS` fingers that make it, and one finger more for the larger sets
+        (not tested)."""
+        size = min(BOUND_FINGERS, self.fingers - 1)
+        best = size + 1.0
         d = {"kind": "transfer", "motion": j}
-        for fs in [(), *((p,) for p in self._acc[j])]:
-            if self._common(j, fs) and self.transfer_ok(j, fs):
-                best = min(best, self._weight(j + 1, fs, d) - self.big)
+        for k in range(size + 1):
+            for fs in itertools.combinations(self._acc[j], k):
+                if self._common(j, fs) and self.transfer_ok(j, fs):
+                    best = min(best, self._weight(j + 1, fs, d) - self.big)
         return best
 
     def _common(self, j: int, fs: FingerSet) -> bool:

@@ -157,6 +157,8 @@ class Context:
         self._fc: dict[FingerSet, bool] = {}
         self._stable_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self._memo_of: dict[int, tuple[PoseData, dict]] = {}  # id(pose data) -> its memo
+        # id(solution) -> (solution, its margins): solution_margins of a solver's answer
+        self.margins_memo: dict[int, tuple[ForceSolution, tuple]] = {}
         self._transfer_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self._sample_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self.reused = 0
@@ -330,10 +332,21 @@ def solution_margins(
     over the fingers. ``None`` where no contact counts (no loaded sticking contact, no finger).
     The forces are ``f_C`` when given (e.g. a plan step's :attr:`ForceSolution.f_C`), else the
     solution's own :attr:`ForceSolution.solver_f_C` (no second solve; equal within the solver's
-    tolerances).
+    tolerances; memoised per solution).
     """
     if f_C is None:
-        f_C = sol.solver_f_C
+        known = ctx.margins_memo.get(id(sol))
+        if known is not None and known[0] is sol:
+            return known[1]
+        out = _margins(ctx, sol, sol.solver_f_C)
+        ctx.margins_memo[id(sol)] = (sol, out)
+        return out
+    return _margins(ctx, sol, f_C)
+
+
+def _margins(
+    ctx: Context, sol: ForceSolution, f_C: np.ndarray
+) -> tuple[float | None, float | None]:
     scale = 1e-9 * max(1.0, ctx.mass * ctx.gravity)
     fric: float | None = None
     force: float | None = None

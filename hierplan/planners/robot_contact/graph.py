@@ -22,6 +22,10 @@ Storage
     returns on :meth:`RobotContactGraph.to_networkx`, which builds the labelled
     ``networkx.DiGraph`` (nodes, edges, their order and attributes) when one is wanted. Edges
     removed after construction (:meth:`RobotContactGraph.remove_edges_from`) leave both.
+    :meth:`RobotContactGraph.weigh` writes the search's weights on the edges once, for the
+    searches that follow (:meth:`RobotContactGraph.weighted_path`, the same path). The stage
+    uses this graph for two fingers; from three on, the finger-set graph of
+    :mod:`~hierplan.planners.robot_contact.sets`.
 """
 
 from __future__ import annotations

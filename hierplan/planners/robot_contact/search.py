@@ -11,7 +11,10 @@ Search
     margins are read from the solutions the graph's tests already have (an answer inferred from
     a feasible subset takes the subset's), so no program is solved for the ranking. The
     minimum-norm forces of the path's steps are then solved for the exact finger sets (unless a
-    solve already gave them).
+    solve already gave them). Two fingers search the graph of ordered arrangements
+    (:class:`~hierplan.planners.robot_contact.graph.RobotContactGraph`); three and more the
+    graph of finger sets, grown as its A* search reads it
+    (:class:`~hierplan.planners.robot_contact.sets.FingerSetGraph`): the same steps and cost.
 
 Margins
     The stage plans with the scenario's margins (``planner.margin``); when they admit no path it
@@ -68,7 +71,11 @@ from hierplan.planners.robot_contact.result import (
     RobotContactStep,
     StepKind,
 )
-from hierplan.planners.robot_contact.sets import FingerSetGraph, verified_set_path
+from hierplan.planners.robot_contact.sets import (
+    SET_SEARCH_FINGERS,
+    FingerSetGraph,
+    verified_set_path,
+)
 from hierplan.programs.force_feasibility import ForceFeasibilitySolver, ForceSolution
 
 if TYPE_CHECKING:
@@ -295,13 +302,6 @@ def _plan_at(
             [],
         )
     return finish(RobotContactStatus.FOUND, "", steps)
-
-
-SET_SEARCH_FINGERS = 3
-"""From this many fingers on, the stage searches the finger-set graph
-(:class:`~hierplan.planners.robot_contact.sets.FingerSetGraph`, grown lazily by A*) instead of
-the graph of ordered arrangements: same steps and cost, ties possibly broken otherwise, so the
-two-finger plans keep the arrangement graph."""
 
 
 def finger_count(v: Node) -> int:

@@ -54,11 +54,18 @@ from hierplan.planners.robot_contact.feasibility import (
     transfer_feasible,
 )
 
+SET_SEARCH_FINGERS = 3
+"""From this many fingers on, the stage searches the finger-set graph
+(:class:`~hierplan.planners.robot_contact.sets.FingerSetGraph`, grown lazily by A*) instead of
+the graph of ordered arrangements: same steps and cost, ties possibly broken otherwise, so the
+two-finger plans keep the arrangement graph."""
+
 BOUND_FINGERS = 1
 """The heuristic's cost of a transfer is the least over the sets of up to this many fingers
 that make it (each tested on every motion), and one finger more for larger sets."""
 
 _NEVER = 1 << 30
+_UNSEEN: Any = object()
 
 SetNode = tuple[int, FingerSet]
 """A node of :class:`FingerSetGraph`: pose index and finger set (sorted point indices)."""
@@ -158,7 +165,8 @@ class FingerSetGraph(nx.DiGraph):
         sets = sum(math.comb(len(a), k) for a in self._acc for k in range(fingers + 1))
         # larger than any simple path's summed costs (the graph has at most this many nodes)
         self.big = 1.0 + 2.0 * sets * (top + w_e)
-        self._transit_edge: dict[SetNode, dict[str, Any]] = {}
+        # the attributes of the transit into each state seen (one dict), None for a non-state
+        self._transit_edge: dict[SetNode, dict[str, Any] | None] = {}
         # the first pose at which the empty set can make every transfer left
         self._empty_from = self.last
         while self._empty_from > 0 and self._empty_moves(self._empty_from - 1):
@@ -279,8 +287,7 @@ class FingerSetGraph(nx.DiGraph):
             d["weight"] = self._weight(j + 1, fs, d)
             w = (j + 1, fs)
             out[w] = d
-            if w not in self._transit_edge:
-                nodes.setdefault(w, {})
+            nodes.setdefault(w, {})
             self.transfer_edges += 1
             moved = 1
         stable = self._stable
@@ -288,20 +295,23 @@ class FingerSetGraph(nx.DiGraph):
         free = [p for p in self._acc[j] if p not in inside]
         room = self.fingers - len(fs)
         transit = {"kind": "transit"}
-        edges = self._transit_edge  # the attributes of the transit into a state: one dict
+        edges = self._transit_edge
         for r in range(len(fs) + 1):
             for kept in itertools.combinations(fs, r):
                 for s in range(room + 1):
                     for added in itertools.combinations(free, s):
                         t = tuple(sorted(kept + added)) if added and kept else kept or added
                         w = (j, t)
-                        d = edges.get(w)
-                        if d is None:
-                            if t == fs or not stable(j, t):
+                        d = edges.get(w, _UNSEEN)
+                        if d is _UNSEEN:
+                            if t == fs:
+                                continue
+                            if not stable(j, t):
+                                edges[w] = None  # not a state
                                 continue
                             d = edges[w] = {"weight": self._weight(j, t, transit), **transit}
                             nodes[w] = {}
-                        if t != fs:
+                        if d is not None and t != fs:
                             out[w] = d
         self.transit_edges += len(out) - moved
         return out

@@ -157,8 +157,7 @@ class Context:
         self._fc: dict[FingerSet, bool] = {}
         self._stable_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self._memo_of: dict[int, tuple[PoseData, dict]] = {}  # id(pose data) -> its memo
-        # id(solution) -> (solution, its margins): solution_margins of a solver's answer
-        self.margins_memo: dict[int, tuple[ForceSolution, tuple]] = {}
+        self.margins_memo: dict[int, tuple[ForceSolution, tuple]] = {}  # id(sol) -> margins
         self._transfer_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self._sample_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self.reused = 0
@@ -167,10 +166,8 @@ class Context:
         """The stabilisability answers shared by every pose with the same :func:`force_key`."""
         memo = self._memo_of.get(id(pd))
         if memo is None or memo[0] is not pd:
-            memo = self._memo_of[id(pd)] = (
-                pd,
-                self._stable_memo.setdefault(force_key(pd.X, pd.env), {}),
-            )
+            key = force_key(pd.X, pd.env)
+            memo = self._memo_of[id(pd)] = (pd, self._stable_memo.setdefault(key, {}))
         return memo[1]
 
     def transfer_memo(self, tr: Transfer, pd: PoseData) -> dict[FingerSet, bool] | None:
@@ -296,8 +293,7 @@ class Context:
             if sol is not None:
                 pd.shared[fs] = sol
             return shared
-        # every subset decided (not only until one holds), as classify does: the margins the
-        # search reads for an inferred set are its subsets'
+        # every subset decided, not only until one holds: an inferred set's margins are theirs
         if any([self.stable(pd, fs[:i] + fs[i + 1 :]) for i in range(len(fs))]):
             pd.stable[fs] = True
             self.inferred += 1

@@ -23,6 +23,7 @@ from hierplan.planners.robot_contact import (
     Budget,
     Context,
     RobotContactGraph,
+    RobotContactStatus,
     add_pose_nodes,
     add_transfer_edges,
     plan_robot_contacts,
@@ -208,3 +209,28 @@ def test_heuristic_is_consistent_so_astar_finds_the_least_weight(tumble, margins
     sets = [(j, set_of(c)) for j, c in r.path]
     weight = sum(G.succ[u][v]["weight"] for u, v in itertools.pairwise(sets))
     assert weight == pytest.approx(nx.dijkstra_path_length(H, source, goal), rel=1e-12)
+
+
+def test_three_fingers_fail_with_the_arrangement_graphs_answers(tumble):
+    """With 1 N fingers no set of three starts the rotation: NO_PATH naming the first motion,
+    and the backtracking's questions (farthest pose reached, whether any set makes the motion)
+    answered as the arrangement graph answers them; an unstable start and no time left are
+    results too."""
+    weak = _with_fingers(replace(tumble, robot=replace(tumble.robot, max_force=1.0)), 3)
+    poses, motions = _tumble_path(weak, 4)
+    r = plan_robot_contacts(weak, poses, motions, surface_discretization=8)
+    assert r.status is RobotContactStatus.NO_PATH and r.steps == []
+    assert "no transfer from pose 0" in r.reason and "rotation" in r.reason
+    _, C, _, transfers = _arrangement_graph(weak, poses, motions, 8, r.margins)
+    start = (0, (None,) * 3)
+    G = r.rcg
+    assert start in G and (0, (None, 99, None)) not in G
+    assert G.farthest_pose(start) == C.farthest_pose(start) == 0
+    assert G.has_transfer(0, 1) == C.has_transfer(0, 1)
+    assert G.transfers[0].feasible == transfers[0].feasible
+    sc = _with_fingers(tumble, 3)
+    poses, motions = _tumble_path(sc, 4)
+    r = plan_robot_contacts(sc, poses[1:], motions[1:], surface_discretization=8)
+    assert r.status is RobotContactStatus.NO_PATH and "start pose" in r.reason
+    r = plan_robot_contacts(sc, poses, motions, surface_discretization=8, time_limit_s=0.0)
+    assert r.status is RobotContactStatus.TIMEOUT

@@ -18,9 +18,9 @@ The package, bottom to top (each file imports only files above it in this list):
   budget, :func:`force_key`, stabilisability (eqs. 1-2) and transfer tests (eq. 3).
 - :mod:`~hierplan.planners.robot_contact.graph`: the RCG's nodes, transits and transfers, kept
   compactly (:class:`RobotContactGraph`), and its networkx search.
-- :mod:`~hierplan.planners.robot_contact.result`: the result, status, step and count types.
 - :mod:`~hierplan.planners.robot_contact.sets`: the RCG of finger sets, grown as its A* search
   reads it (three fingers and more).
+- :mod:`~hierplan.planners.robot_contact.result`: the result, status, step and count types.
 - :mod:`~hierplan.planners.robot_contact.search`: :func:`plan_robot_contacts`, the search, the
   reasons of failure and the forces of the steps.
 - :mod:`~hierplan.planners.robot_contact.space`: the robot contact space of one pose (Fig. 2).

@@ -21,6 +21,7 @@ from hierplan.planners.robot_contact.discretization import Fingers, Node, RobotC
 
 if TYPE_CHECKING:
     from hierplan.planners.robot_contact.graph import RobotContactGraph
+    from hierplan.planners.robot_contact.sets import FingerSetGraph
     from hierplan.scenario import Margins
 
 StepKind = Literal["start", "transit", "transfer"]
@@ -220,7 +221,10 @@ class RobotContactResult:
         status: FOUND, NO_PATH or TIMEOUT.
         reason: why no path exists (empty when found).
         rcg: the RCG in its compact form
-            (:class:`~hierplan.planners.robot_contact.graph.RobotContactGraph`).
+            (:class:`~hierplan.planners.robot_contact.graph.RobotContactGraph`; with three
+            fingers or more the finger-set graph,
+            :class:`~hierplan.planners.robot_contact.sets.FingerSetGraph`, grown as far as the
+            search went).
         graph: the RCG as a ``networkx.DiGraph`` (nodes ``(pose index, fingers)``; edge
             attribute ``kind`` = ``transit`` or ``transfer``), built from :attr:`rcg` when first
             read. Transits appear in both directions.
@@ -235,7 +239,7 @@ class RobotContactResult:
 
     status: RobotContactStatus
     reason: str
-    rcg: RobotContactGraph
+    rcg: RobotContactGraph | FingerSetGraph
     steps: list[RobotContactStep]
     counts: RobotContactCounts
     time_s: float

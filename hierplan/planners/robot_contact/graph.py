@@ -22,8 +22,8 @@ Storage
     returns on :meth:`RobotContactGraph.to_networkx`, which builds the labelled
     ``networkx.DiGraph`` (nodes, edges, their order and attributes) when one is wanted. Edges
     removed after construction (:meth:`RobotContactGraph.remove_edges_from`) leave both.
-    :meth:`RobotContactGraph.weigh` writes the search's weights on the edges once, for the
-    searches that follow (:meth:`RobotContactGraph.weighted_path`, the same path). The stage
+    :meth:`RobotContactGraph.weigh` keeps each edge's search weight on the edge once computed,
+    for the searches that follow (:meth:`RobotContactGraph.weighted_path`, the same path). The stage
     uses this graph for two fingers; from three on, the finger-set graph of
     :mod:`~hierplan.planners.robot_contact.sets`.
 """
@@ -243,6 +243,7 @@ class RobotContactGraph:
         self._removed: set[tuple[int, int]] = set()  # node-number pairs
         self._removed_count = 0  # edges among the arrays' that those pairs remove
         self._perms: dict[int, int] = {}
+        self._weight: Callable[[int, int, dict[str, Any]], float] | None = None
 
     # ---------------------------------------------------------------------------- building
 
@@ -517,29 +518,38 @@ class RobotContactGraph:
         edge_cost: Callable[[int, int, dict[str, Any]], float] | None = None,
         edge_cost_max: float = 1.0,
     ) -> None:
-        """Writes the weight :meth:`fewest_steps_path` gives every edge (finger counts as node
-        costs) on :meth:`digraph`'s edges as attribute ``weight``, for
-        :meth:`weighted_path`: the same floats, computed once instead of at every relaxation
-        of every search."""
+        """Sets the weights of :meth:`weighted_path`: those :meth:`fewest_steps_path` gives
+        every edge (finger counts as node costs), each computed when a search first relaxes
+        the edge and kept on it (attribute ``weight``), so the searches that follow read it."""
         cost = self.finger_counts().tolist()
         n = max(cost, default=0.0)
         w_e = (n + 1.0) * edge_cost_max if edge_cost is not None else 0.0
         big = 1.0 + len(cost) * (n + w_e)
         k = n + 1.0
-        for u, v, d in self.digraph().edges(data=True):
-            if edge_cost is None:
-                d["weight"] = big + cost[v]
-            else:
-                d["weight"] = big + k * edge_cost(u, v, d) + cost[v]
+
+        def weight(u: int, v: int, d: dict[str, Any]) -> float:
+            w = d.get("weight")
+            if w is None:
+                if edge_cost is None:
+                    w = d["weight"] = big + cost[v]
+                else:
+                    w = d["weight"] = big + k * edge_cost(u, v, d) + cost[v]
+            return w
+
+        for _, _, d in self.digraph().edges(data=True):
+            d.pop("weight", None)
+        self._weight = weight
 
     def weighted_path(self, source: Node, target: Node) -> list[Node] | None:
-        """:meth:`fewest_steps_path` with the weights :meth:`weigh` wrote (``networkx``
-        Dijkstra on attribute ``weight``): the same path. ``None`` if there is none."""
+        """:meth:`fewest_steps_path` with the weights :meth:`weigh` set (``networkx``
+        Dijkstra, the same floats): the same path. ``None`` if there is none."""
         s, t = self.node_id(source), self.node_id(target)
         if s is None or t is None:
             return None
+        if self._weight is None:
+            self.weigh()
         try:
-            path = nx.dijkstra_path(self.digraph(), s, t, weight="weight")
+            path = nx.dijkstra_path(self.digraph(), s, t, weight=self._weight)
         except nx.NetworkXNoPath:
             return None
         return [self.label(v) for v in path]

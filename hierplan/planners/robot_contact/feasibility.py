@@ -156,13 +156,19 @@ class Context:
         self._n_O = np.array([p.n_O for p in points]).reshape(-1, 2)
         self._fc: dict[FingerSet, bool] = {}
         self._stable_memo: dict[tuple, dict[FingerSet, bool]] = {}
+        self._memo_of: dict[int, tuple[PoseData, dict]] = {}  # id(pose data) -> its memo
+        self.margins_memo: dict[int, tuple[ForceSolution, tuple]] = {}  # id(sol) -> margins
         self._transfer_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self._sample_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self.reused = 0
 
     def stable_memo(self, pd: PoseData) -> dict[FingerSet, bool]:
         """The stabilisability answers shared by every pose with the same :func:`force_key`."""
-        return self._stable_memo.setdefault(force_key(pd.X, pd.env), {})
+        memo = self._memo_of.get(id(pd))
+        if memo is None or memo[0] is not pd:
+            key = force_key(pd.X, pd.env)
+            memo = self._memo_of[id(pd)] = (pd, self._stable_memo.setdefault(key, {}))
+        return memo[1]
 
     def transfer_memo(self, tr: Transfer, pd: PoseData) -> dict[FingerSet, bool] | None:
         """The transfer answers shared by every motion with the same :func:`force_key` (start
@@ -270,6 +276,37 @@ class Context:
                 pd.solutions[fs] = memo[("sol", fs)] = sol
                 pd.stable[fs] = memo[fs] = self.count(sol)
 
+    def stable(self, pd: PoseData, fs: FingerSet) -> bool:
+        """Whether the accessible finger set ``fs`` is stabilisable at pose ``pd``, decided as
+        :meth:`classify` decides it (shared answer, a stabilisable subset, a bound, a solve),
+        every subset decided first; ``pd.stable`` keeps every answer. For the
+        search that asks only of the sets it reaches."""
+        known = pd.stable.get(fs)
+        if known is not None:
+            return known
+        memo = self.stable_memo(pd)
+        shared = memo.get(fs)
+        if shared is not None:
+            pd.stable[fs] = shared
+            self.reused += 1
+            sol = memo.get(("sol", fs))
+            if sol is not None:
+                pd.shared[fs] = sol
+            return shared
+        # every subset decided, not only until one holds: an inferred set's margins are theirs
+        if any([self.stable(pd, fs[:i] + fs[i + 1 :]) for i in range(len(fs))]):
+            pd.stable[fs] = True
+            self.inferred += 1
+            return True
+        if pd.bound.refutes(fs):
+            pd.stable[fs] = False
+            self.refuted += 1
+            return False
+        sol = self.stabilize(pd, fs)
+        pd.solutions[fs] = memo[("sol", fs)] = sol
+        pd.stable[fs] = memo[fs] = self.count(sol)
+        return pd.stable[fs]
+
     def force_closure(self, fs: FingerSet) -> bool:
         if fs not in self._fc:
             self._fc[fs] = len(fs) > 0 and is_force_closure(
@@ -291,10 +328,21 @@ def solution_margins(
     over the fingers. ``None`` where no contact counts (no loaded sticking contact, no finger).
     The forces are ``f_C`` when given (e.g. a plan step's :attr:`ForceSolution.f_C`), else the
     solution's own :attr:`ForceSolution.solver_f_C` (no second solve; equal within the solver's
-    tolerances).
+    tolerances; memoised per solution).
     """
     if f_C is None:
-        f_C = sol.solver_f_C
+        known = ctx.margins_memo.get(id(sol))
+        if known is not None and known[0] is sol:
+            return known[1]
+        out = _margins(ctx, sol, sol.solver_f_C)
+        ctx.margins_memo[id(sol)] = (sol, out)
+        return out
+    return _margins(ctx, sol, f_C)
+
+
+def _margins(
+    ctx: Context, sol: ForceSolution, f_C: np.ndarray
+) -> tuple[float | None, float | None]:
     scale = 1e-9 * max(1.0, ctx.mass * ctx.gravity)
     fric: float | None = None
     force: float | None = None

@@ -53,7 +53,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -437,7 +437,16 @@ class Transfer:
     solutions: dict[FingerSet, ForceSolution] = field(default_factory=dict)
     shared: dict[FingerSet, ForceSolution] = field(default_factory=dict)
     memo: dict[FingerSet, bool] | None = None
-    samples: list[tuple[np.ndarray, list[ForceContact]]] = field(default_factory=list)
+    sampler: Callable[[], list[tuple[np.ndarray, list[ForceContact]]]] | None = None
+    _samples: list[tuple[np.ndarray, list[ForceContact]]] | None = None
+
+    @property
+    def samples(self) -> list[tuple[np.ndarray, list[ForceContact]]]:
+        """The poses after the start where the forces are tested too, with their environment
+        contacts (:func:`_with_samples`), computed when first asked for."""
+        if self._samples is None:
+            self._samples = self.sampler() if self.sampler is not None else []
+        return self._samples
 
     @property
     def report_type(self) -> str:
@@ -469,45 +478,34 @@ def transfer_setup(ctx: Context, j: int, pd: PoseData, motion: Motion) -> Transf
                 "while touching the environment",
             )
         motion = Motion("translation", motion.X_start, motion.X_end)
-    env, why = _motion_environment(ctx.scenario, pd, motion)
-    if env is None:
-        return Transfer(j, motion, False, None, f"the motion is not realisable: {why}")
+    # the environment contacts that carry force, with their modes (the object-pose stage's when
+    # the motion carries them: breaking and making points carry none; else Motion.contact_mode);
+    # a penetrating point makes the motion unrealisable
+    try:
+        env = environment_force_contacts(ctx.scenario, pd.X, pd.state, motion)
+    except ValueError as exc:
+        return Transfer(j, motion, False, None, f"the motion is not realisable: {exc}")
     return _with_samples(ctx, Transfer(j, motion, False, ctx.narrowed(env), ""), pd)
 
 
 def _with_samples(ctx: Context, tr: Transfer, pd: PoseData) -> Transfer:
     """``tr`` with the poses after its start where its forces are tested too (module doc):
     ``transfer_poses - 1`` evenly spaced up to the end, each with its environment contacts (a
-    pose where they cannot be recomputed, a contact penetrating there, is left out)."""
-    n = ctx.margins.transfer_poses
-    for i in range(1, n):
-        X = np.asarray(tr.motion.pose_at(i / (n - 1)), dtype=float)
-        if tr.prehensile:
-            tr.samples.append((X, []))
-            continue
-        try:
-            env = ctx.environment(X, pd.state, tr.motion)
-        except ValueError:
-            continue
-        tr.samples.append((X, env))
+    pose where they cannot be recomputed, a contact penetrating there, is left out); listed
+    when first asked for (only the transfers of a path found are)."""
+
+    def sampler() -> list[tuple[np.ndarray, list[ForceContact]]]:
+        out, n = [], ctx.margins.transfer_poses
+        for i in range(1, n):
+            X = np.asarray(tr.motion.pose_at(i / (n - 1)), dtype=float)
+            try:
+                out.append((X, [] if tr.prehensile else ctx.environment(X, pd.state, tr.motion)))
+            except ValueError:
+                continue
+        return out
+
+    tr.sampler = sampler
     return tr
-
-
-def _motion_environment(
-    scenario: Scenario, pd: PoseData, motion: Motion
-) -> tuple[list[ForceContact] | None, str]:
-    """The environment contacts that carry force during ``motion``, with their modes.
-
-    :func:`~hierplan.programs.force_feasibility.environment_force_contacts` with the
-    object-pose stage's modes when the motion carries them (``motion.extra``): ``breaking`` and
-    ``making`` points carry no force; otherwise each mode comes from
-    :meth:`Motion.contact_mode`. A penetrating point (stored so, or without a stored mode and
-    moving into its obstacle) makes the motion unrealisable: ``(None, reason)``.
-    """
-    try:
-        return environment_force_contacts(scenario, pd.X, pd.state, motion), ""
-    except ValueError as exc:
-        return None, str(exc)
 
 
 def transfer_solve(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -> ForceSolution:

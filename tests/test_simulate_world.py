@@ -107,3 +107,21 @@ def test_a_slide_that_starts_short_of_its_motion_still_lags_and_is_pushed_to_its
     result = simulate(sc, plan, X_WO_start=np.array(sc.start) - [0.03, 0.0, 0.0])
     assert result.timeouts == [] and result.states_followed
     assert np.hypot(*(result.X_final[:2] - X_end[:2])) < 0.005
+
+
+def test_the_tumble_executes_on_a_table_slipperier_than_the_model():
+    """World 29 of the robustness runs (table friction x0.73, mass x0.91, finger friction
+    x1.01, start moved): with the wrench QP holding sticking contacts to 0.8 of the model's
+    friction, the box pivoting back on its corner (step 20) leaned on more friction than the
+    table had, slid 0.16 m away and the run was stopped off the plan at step 21; held to half
+    of it (the default), every pivot holds and the box reaches the goal through every planned
+    contact state."""
+    from hierplan.execution.perturb import perturb
+
+    sc = load_scenario("models/tumble.yaml")
+    world = perturb(sc, 29)
+    assert world.world.friction["table"] < 0.75 * sc.friction["table"]
+    plan = hierplan.plan(sc)
+    result = hierplan.simulate(sc, plan, world=world.world, X_WO_start=world.X_WO_start)
+    assert result.success, result.reason
+    assert result.states_followed

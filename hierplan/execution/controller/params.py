@@ -43,7 +43,9 @@ class ControllerParams:
         finger_friction_margin: fingers' forces are kept in this fraction of their friction
             cones.
         environment_friction_margin: sticking environment contacts are held to this fraction
-            of their friction coefficient.
+            of their friction coefficient in the wrench QP (0.5: a pivot then holds on a
+            surface with 30 % less friction than the model's, at 0.8 the QP's forces leaned on
+            the model's friction and the pivot slid away there; ``docs/execution.md``).
         min_normal_force: smallest normal force of a finger on the object (N).
         force_limit_fraction: finger forces are at most this fraction of ``max_force``.
         force_reference_weight: weight of the pull of each finger towards its planned force
@@ -90,7 +92,7 @@ class ControllerParams:
     slide_integral_limit: float = 0.01
     tilt_hold: float = 0.1
     finger_friction_margin: float = 0.9
-    environment_friction_margin: float = 0.8
+    environment_friction_margin: float = 0.5
     min_normal_force: float = 0.2
     force_limit_fraction: float = 0.95
     force_reference_weight: float = 0.05

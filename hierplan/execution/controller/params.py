@@ -29,8 +29,13 @@ class ControllerParams:
             means ``1 / finger_kp``.
         lead: how far (m of contact travel) the commanded progress may run ahead of the
             measured one, and hold an early object back.
-        squeeze: internal force (N) added along the line between two grasping fingers in
-            prehensile moves, for friction margin (no net wrench).
+        squeeze: smallest internal force (N) added along the line between two grasping
+            fingers in prehensile moves, for friction margin (no net wrench).
+        squeeze_safety: the squeeze is at least this many times the normal force with which
+            two fingers' friction carries the model's weight, ``m g / (2 mu_f)``
+            (:func:`~hierplan.execution.controller.transfer.squeeze_force`), and at most half
+            of ``max_force``: the grasp then holds an object heavier than the model on
+            fingers with less friction (2.0: 20 % more mass on 30 % less friction).
         pose_kp: stiffness of the pose feedback (1/s^2; times mass or inertia: a wrench).
         pose_kd: its damping (1/s).
         pose_ki: its integral gain on the tilt (1/s^3).
@@ -85,6 +90,7 @@ class ControllerParams:
     delta: float | None = None
     lead: float = 0.008
     squeeze: float = 4.0
+    squeeze_safety: float = 2.0
     pose_kp: float = 450.0
     pose_kd: float = 37.0
     pose_ki: float = 1000.0
@@ -138,7 +144,8 @@ class ControllerParams:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
         for name in (
-            "pose_kd", "pose_ki", "tilt_integral_limit", "slide_integral_limit", "min_normal_force"
+            "pose_kd", "pose_ki", "tilt_integral_limit", "slide_integral_limit", "min_normal_force",
+            "squeeze_safety",
         ):  # fmt: skip
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")

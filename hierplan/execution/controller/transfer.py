@@ -44,6 +44,24 @@ from hierplan.execution.controller.steps import ObjectContact, ResolvedStep, fin
 from hierplan.geometry import Pose, rotate_vectors, transform_points, wrap_angle
 
 
+def squeeze_force(
+    squeeze: float, safety: float, mass: float, gravity: float, mu_f: float, max_force: float
+) -> float:
+    """The internal force (N) of a grasp (:func:`grasp_squeeze`): at least ``squeeze``, and at
+    least ``safety`` times ``m g / (2 mu_f)``, the normal force with which two fingers'
+    friction carries the weight; at most half of ``max_force`` (beyond ``squeeze`` itself).
+
+    >>> squeeze_force(4.0, 2.0, 0.5, 9.81, 0.8, 10.0)  # the shelf's box: m g / mu_f = 6.1 N
+    5.0
+    >>> round(squeeze_force(4.0, 2.0, 0.5, 9.81, 0.8, 20.0), 3)
+    6.131
+    >>> squeeze_force(4.0, 2.0, 0.1, 9.81, 0.8, 20.0)
+    4.0
+    """
+    need = safety * mass * gravity / (2.0 * mu_f) if mu_f > 0 else 0.0
+    return max(squeeze, min(need, 0.5 * max_force))
+
+
 def grasp_squeeze(X: Pose, contacts: list[ObjectContact | None], force: float) -> list[np.ndarray]:
     """Extra forces (N, world) that squeeze a grasp without changing its net force.
 
@@ -122,6 +140,7 @@ class TransferControl(WrenchFeedback):
 
     steps: list[ResolvedStep]
     num_fingers: int
+    squeeze: float
 
     def _transfer_targets(
         self, ex: ExecutorState, t: float, X_meas: Pose, V_meas: np.ndarray, P_meas: np.ndarray
@@ -144,7 +163,7 @@ class TransferControl(WrenchFeedback):
         if m.type == "prehensile":
             s_cmd = float(np.clip(s_ref, s_meas - ds, s_meas + ds))
             X_cmd = m.pose_at(min(max(s_cmd, 0.0), 1.0))
-            squeeze = grasp_squeeze(X_cmd, list(st.fingers), pr.squeeze)
+            squeeze = grasp_squeeze(X_cmd, list(st.fingers), self.squeeze)
             for i, c in on.items():
                 V[i] = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), rate)
                 P[i] = self._hold_point(X_cmd, c) + self.delta * squeeze[i]
@@ -216,7 +235,7 @@ class TransferControl(WrenchFeedback):
         X_cmd = m.pose_at(min(max(s_meas, 0.0), 1.0))
         contacts = [c for c in st.fingers if c is not None]
         mu = self.scenario.robot.friction
-        squeeze = grasp_squeeze(X_cmd, list(st.fingers), pr.squeeze)
+        squeeze = grasp_squeeze(X_cmd, list(st.fingers), self.squeeze)
         if not antipodal(X_meas, list(st.fingers), mu):
             squeeze = [np.zeros(2) for _ in st.fingers]
         X_corr = capped_correction(X_meas, X_cmd, [c.p_O for c in contacts], pr.correction)

@@ -125,3 +125,21 @@ def test_the_tumble_executes_on_a_table_slipperier_than_the_model():
     result = hierplan.simulate(sc, plan, world=world.world, X_WO_start=world.X_WO_start)
     assert result.success, result.reason
     assert result.states_followed
+
+
+def test_the_shelf_carry_holds_a_heavier_box_on_fingers_with_less_friction():
+    """World 11 of the robustness runs (mass x1.17, finger friction x0.79): the fixed 4 N
+    squeeze of the grasp let the box slip out while it was carried off the shelf (it fell below
+    every obstacle at step 7: the plan's grasp has the finger under the box at 0.8 of its
+    friction cone, the model's 0.8); with a squeeze that brings each planned finger force
+    within half its cone (4.9 N here) the box reaches the goal."""
+    from hierplan.execution.perturb import perturb
+
+    sc = load_scenario("models/shelf.yaml")
+    world = perturb(sc, 11)
+    assert world.world.object.mass > 1.15 * sc.object.mass
+    assert world.world.robot.friction < 0.8 * sc.robot.friction
+    plan = hierplan.plan(sc)
+    result = hierplan.simulate(sc, plan, world=world.world, X_WO_start=world.X_WO_start)
+    assert result.success, result.reason
+    assert result.states_followed

@@ -31,11 +31,11 @@ class ControllerParams:
             measured one, and hold an early object back.
         squeeze: smallest internal force (N) added along the line between two grasping
             fingers in prehensile moves, for friction margin (no net wrench).
-        squeeze_safety: the squeeze is at least this many times the normal force with which
-            two fingers' friction carries the model's weight, ``m g / (2 mu_f)``
-            (:func:`~hierplan.execution.controller.transfer.squeeze_force`), and at most half
-            of ``max_force``: the grasp then holds an object heavier than the model on
-            fingers with less friction (2.0: 20 % more mass on 30 % less friction).
+        squeeze_safety: a grasp's squeeze brings every planned finger force within
+            ``1 / squeeze_safety`` of its friction cone, up to half ``max_force``
+            (``TransferControl._squeeze_of`` in :mod:`~hierplan.execution.controller.transfer`):
+            the grasp then holds an object heavier than the model on fingers with less friction
+            (2.0: 20 % more mass on 30 % less friction, with room to spare); 0: ``squeeze`` only.
         pose_kp: stiffness of the pose feedback (1/s^2; times mass or inertia: a wrench).
         pose_kd: its damping (1/s).
         pose_ki: its integral gain on the tilt (1/s^3).

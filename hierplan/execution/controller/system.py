@@ -20,7 +20,7 @@ from hierplan.contacts import ContactState
 from hierplan.execution.controller.params import ControllerParams
 from hierplan.execution.controller.state import ExecutorState
 from hierplan.execution.controller.steps import resolve_plan
-from hierplan.execution.controller.transfer import TransferControl, squeeze_force
+from hierplan.execution.controller.transfer import TransferControl
 from hierplan.execution.controller.transit import (
     TransitControl,
     default_finger_parks,
@@ -79,14 +79,6 @@ class PlanController(TransferControl, TransitControl, LeafSystem):
         ob, pr = scenario.object, self.params
         self._inertia = np.array([ob.mass, ob.mass, ob.inertia])
         self._radius = float(np.max(np.hypot(*ob.polygon.vertices.T)))
-        self.squeeze = squeeze_force(
-            pr.squeeze,
-            pr.squeeze_safety,
-            ob.mass,
-            scenario.gravity,
-            scenario.robot.friction,
-            scenario.robot.max_force,
-        )
         self._wrench = WrenchSolver(
             ob.mass,
             scenario.gravity,

@@ -29,6 +29,8 @@ and ``angle_tolerance`` of ``X_k`` and ``s_ref = 1`` or ``s_meas >= 1``, or afte
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from hierplan.execution.controller.feedback import WrenchFeedback, environment_contacts
@@ -42,24 +44,6 @@ from hierplan.execution.controller.kinematics import (
 from hierplan.execution.controller.state import ExecutorState
 from hierplan.execution.controller.steps import ObjectContact, ResolvedStep, finger_point
 from hierplan.geometry import Pose, rotate_vectors, transform_points, wrap_angle
-
-
-def squeeze_force(
-    squeeze: float, safety: float, mass: float, gravity: float, mu_f: float, max_force: float
-) -> float:
-    """The internal force (N) of a grasp (:func:`grasp_squeeze`): at least ``squeeze``, and at
-    least ``safety`` times ``m g / (2 mu_f)``, the normal force with which two fingers'
-    friction carries the weight; at most half of ``max_force`` (beyond ``squeeze`` itself).
-
-    >>> squeeze_force(4.0, 2.0, 0.5, 9.81, 0.8, 10.0)  # the shelf's box: m g / mu_f = 6.1 N
-    5.0
-    >>> round(squeeze_force(4.0, 2.0, 0.5, 9.81, 0.8, 20.0), 3)
-    6.131
-    >>> squeeze_force(4.0, 2.0, 0.1, 9.81, 0.8, 20.0)
-    4.0
-    """
-    need = safety * mass * gravity / (2.0 * mu_f) if mu_f > 0 else 0.0
-    return max(squeeze, min(need, 0.5 * max_force))
 
 
 def grasp_squeeze(X: Pose, contacts: list[ObjectContact | None], force: float) -> list[np.ndarray]:
@@ -140,7 +124,6 @@ class TransferControl(WrenchFeedback):
 
     steps: list[ResolvedStep]
     num_fingers: int
-    squeeze: float
 
     def _transfer_targets(
         self, ex: ExecutorState, t: float, X_meas: Pose, V_meas: np.ndarray, P_meas: np.ndarray
@@ -163,7 +146,7 @@ class TransferControl(WrenchFeedback):
         if m.type == "prehensile":
             s_cmd = float(np.clip(s_ref, s_meas - ds, s_meas + ds))
             X_cmd = m.pose_at(min(max(s_cmd, 0.0), 1.0))
-            squeeze = grasp_squeeze(X_cmd, list(st.fingers), self.squeeze)
+            squeeze = grasp_squeeze(X_cmd, list(st.fingers), self._squeeze_of(st.fingers, X_cmd))
             for i, c in on.items():
                 V[i] = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), rate)
                 P[i] = self._hold_point(X_cmd, c) + self.delta * squeeze[i]
@@ -208,6 +191,30 @@ class TransferControl(WrenchFeedback):
         self._apply_forces(X_meas, V_meas, P_meas, on, env, W_des, P, V)
         return P, V, s_ref, s_meas
 
+    def _squeeze_of(self, fingers: Sequence[ObjectContact | None], X: Pose) -> float:
+        """The squeeze of a grasp at ``X`` (:func:`grasp_squeeze`): enough to bring every
+        planned finger force (normal ``N_i``, tangential ``T_i``) within ``1 / squeeze_safety``
+        of its friction cone, ``s = max_i (squeeze_safety T_i / mu_f - N_i)``, when the two
+        contacts are antipodal within the fingers' QP cones; at most half ``max_force`` (the
+        drive saturates at ``max_force`` whatever is asked), never less than
+        ``params.squeeze`` (only that when not antipodal: squeezing along a line outside a
+        finger's cone would make it slip, and turn the object in the grasp).
+
+        The planner keeps a grasp's forces in their cones, but one finger may carry most of the
+        weight near its cone's edge; on fingers with less friction than the model it slips.
+        """
+        pr = self.params
+        on = [c for c in fingers if c is not None]
+        mu_f = self.scenario.robot.friction
+        if pr.squeeze_safety <= 0 or not antipodal(X, on, pr.finger_friction_margin * mu_f):
+            return pr.squeeze
+        need = 0.0
+        for c in on:
+            f_n = -float(c.f_O @ c.n_O)
+            f_t = abs(float(c.f_O @ np.array([-c.n_O[1], c.n_O[0]])))
+            need = max(need, pr.squeeze_safety * f_t / mu_f - f_n)
+        return max(pr.squeeze, min(need, 0.5 * self.scenario.robot.max_force))
+
     def _paper_transfer_targets(
         self,
         ex: ExecutorState,
@@ -235,7 +242,7 @@ class TransferControl(WrenchFeedback):
         X_cmd = m.pose_at(min(max(s_meas, 0.0), 1.0))
         contacts = [c for c in st.fingers if c is not None]
         mu = self.scenario.robot.friction
-        squeeze = grasp_squeeze(X_cmd, list(st.fingers), self.squeeze)
+        squeeze = grasp_squeeze(X_cmd, list(st.fingers), pr.squeeze)
         if not antipodal(X_meas, list(st.fingers), mu):
             squeeze = [np.zeros(2) for _ in st.fingers]
         X_corr = capped_correction(X_meas, X_cmd, [c.p_O for c in contacts], pr.correction)

@@ -171,7 +171,9 @@ class WrenchFeedback:
         pr = self.params
         lim = pr.tilt_integral_limit
         i_s = 0.0
-        if slide is not None:
+        if slide is not None and abs(e_th) <= 0.5 * pr.tilt_hold:
+            # a push that turns the object (it presses it over an edge) is not pushed harder:
+            # past half the tilt hold the integral starts again from zero
             s_lim = pr.slide_integral_limit
             i_s = float(np.clip(ex.integral[0] + pr.control_period * slide[1], -s_lim, s_lim))
         ex.integral = np.array(

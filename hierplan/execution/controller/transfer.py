@@ -147,9 +147,14 @@ class TransferControl(WrenchFeedback):
             s_cmd = float(np.clip(s_ref, s_meas - ds, s_meas + ds))
             X_cmd = m.pose_at(min(max(s_cmd, 0.0), 1.0))
             squeeze = grasp_squeeze(X_cmd, list(st.fingers), self._squeeze_of(st.fingers, X_cmd))
+            cap = pr.force_limit_fraction * self.scenario.robot.max_force
             for i, c in on.items():
                 V[i] = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), rate)
-                P[i] = self._hold_point(X_cmd, c) + self.delta * squeeze[i]
+                # the planned force and the squeeze, scaled down (same direction, so the same
+                # share of the friction cone) to at most the controller's force limit
+                f = rotate_vectors(X_cmd[2], c.f_O) + squeeze[i]
+                f = f * min(1.0, cap / max(float(np.hypot(*f)), 1e-12))
+                P[i] = finger_point(X_cmd, c, self.rho) + self.delta * f
             return P, V, s_ref, s_meas
         if pr.transfer_control == "paper":
             return self._paper_transfer_targets(ex, X_meas, s_ref, s_meas, ds, rate, P, V)

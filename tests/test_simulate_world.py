@@ -107,3 +107,39 @@ def test_a_slide_that_starts_short_of_its_motion_still_lags_and_is_pushed_to_its
     result = simulate(sc, plan, X_WO_start=np.array(sc.start) - [0.03, 0.0, 0.0])
     assert result.timeouts == [] and result.states_followed
     assert np.hypot(*(result.X_final[:2] - X_end[:2])) < 0.005
+
+
+def test_the_tumble_executes_on_a_table_slipperier_than_the_model():
+    """World 29 of the robustness runs (table friction x0.73, mass x0.91, finger friction
+    x1.01, start moved): with the wrench QP holding sticking contacts to 0.8 of the model's
+    friction, the box pivoting back on its corner (step 20) leaned on more friction than the
+    table had, slid 0.16 m away and the run was stopped off the plan at step 21; held to half
+    of it (the default), every pivot holds and the box reaches the goal through every planned
+    contact state."""
+    from hierplan.execution.perturb import perturb
+
+    sc = load_scenario("models/tumble.yaml")
+    world = perturb(sc, 29)
+    assert world.world.friction["table"] < 0.75 * sc.friction["table"]
+    plan = hierplan.plan(sc)
+    result = hierplan.simulate(sc, plan, world=world.world, X_WO_start=world.X_WO_start)
+    assert result.success, result.reason
+    assert result.states_followed
+
+
+def test_the_shelf_carry_holds_a_heavier_box_on_fingers_with_less_friction():
+    """World 11 of the robustness runs (mass x1.17, finger friction x0.79): the fixed 4 N
+    squeeze of the grasp let the box slip out while it was carried off the shelf (it fell below
+    every obstacle at step 7: the plan's grasp has the finger under the box at 0.8 of its
+    friction cone, the model's 0.8); with a squeeze that brings each planned finger force
+    within half its cone (4.9 N here) the box reaches the goal."""
+    from hierplan.execution.perturb import perturb
+
+    sc = load_scenario("models/shelf.yaml")
+    world = perturb(sc, 11)
+    assert world.world.object.mass > 1.15 * sc.object.mass
+    assert world.world.robot.friction < 0.8 * sc.robot.friction
+    plan = hierplan.plan(sc)
+    result = hierplan.simulate(sc, plan, world=world.world, X_WO_start=world.X_WO_start)
+    assert result.success, result.reason
+    assert result.states_followed

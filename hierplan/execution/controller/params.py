@@ -29,8 +29,13 @@ class ControllerParams:
             means ``1 / finger_kp``.
         lead: how far (m of contact travel) the commanded progress may run ahead of the
             measured one, and hold an early object back.
-        squeeze: internal force (N) added along the line between two grasping fingers in
-            prehensile moves, for friction margin (no net wrench).
+        squeeze: smallest internal force (N) added along the line between two grasping
+            fingers in prehensile moves, for friction margin (no net wrench).
+        squeeze_safety: a grasp's squeeze brings every planned finger force within
+            ``1 / squeeze_safety`` of its friction cone, up to half ``max_force``
+            (``TransferControl._squeeze_of`` in :mod:`~hierplan.execution.controller.transfer`):
+            the grasp then holds an object heavier than the model on fingers with less friction
+            (2.0: 20 % more mass on 30 % less friction, with room to spare); 0: ``squeeze`` only.
         pose_kp: stiffness of the pose feedback (1/s^2; times mass or inertia: a wrench).
         pose_kd: its damping (1/s).
         pose_ki: its integral gain on the tilt (1/s^3).
@@ -43,7 +48,9 @@ class ControllerParams:
         finger_friction_margin: fingers' forces are kept in this fraction of their friction
             cones.
         environment_friction_margin: sticking environment contacts are held to this fraction
-            of their friction coefficient.
+            of their friction coefficient in the wrench QP (0.5: a pivot then holds on a
+            surface with 30 % less friction than the model's, at 0.8 the QP's forces leaned on
+            the model's friction and the pivot slid away there; ``docs/execution.md``).
         min_normal_force: smallest normal force of a finger on the object (N).
         force_limit_fraction: finger forces are at most this fraction of ``max_force``.
         force_reference_weight: weight of the pull of each finger towards its planned force
@@ -83,6 +90,7 @@ class ControllerParams:
     delta: float | None = None
     lead: float = 0.008
     squeeze: float = 4.0
+    squeeze_safety: float = 2.0
     pose_kp: float = 450.0
     pose_kd: float = 37.0
     pose_ki: float = 1000.0
@@ -90,7 +98,7 @@ class ControllerParams:
     slide_integral_limit: float = 0.01
     tilt_hold: float = 0.1
     finger_friction_margin: float = 0.9
-    environment_friction_margin: float = 0.8
+    environment_friction_margin: float = 0.5
     min_normal_force: float = 0.2
     force_limit_fraction: float = 0.95
     force_reference_weight: float = 0.05
@@ -136,7 +144,8 @@ class ControllerParams:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
         for name in (
-            "pose_kd", "pose_ki", "tilt_integral_limit", "slide_integral_limit", "min_normal_force"
+            "pose_kd", "pose_ki", "tilt_integral_limit", "slide_integral_limit", "min_normal_force",
+            "squeeze_safety",
         ):  # fmt: skip
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")

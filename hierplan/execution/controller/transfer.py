@@ -29,6 +29,8 @@ and ``angle_tolerance`` of ``X_k`` and ``s_ref = 1`` or ``s_meas >= 1``, or afte
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from hierplan.execution.controller.feedback import WrenchFeedback, environment_contacts
@@ -144,10 +146,15 @@ class TransferControl(WrenchFeedback):
         if m.type == "prehensile":
             s_cmd = float(np.clip(s_ref, s_meas - ds, s_meas + ds))
             X_cmd = m.pose_at(min(max(s_cmd, 0.0), 1.0))
-            squeeze = grasp_squeeze(X_cmd, list(st.fingers), pr.squeeze)
+            squeeze = grasp_squeeze(X_cmd, list(st.fingers), self._squeeze_of(st.fingers, X_cmd))
+            cap = pr.force_limit_fraction * self.scenario.robot.max_force
             for i, c in on.items():
                 V[i] = point_velocity_at(m, X_meas, finger_point(X_meas, c, 0.0), rate)
-                P[i] = self._hold_point(X_cmd, c) + self.delta * squeeze[i]
+                # the planned force and the squeeze, scaled down (same direction, so the same
+                # share of the friction cone) to at most the controller's force limit
+                f = rotate_vectors(X_cmd[2], c.f_O) + squeeze[i]
+                f = f * min(1.0, cap / max(float(np.hypot(*f)), 1e-12))
+                P[i] = finger_point(X_cmd, c, self.rho) + self.delta * f
             return P, V, s_ref, s_meas
         if pr.transfer_control == "paper":
             return self._paper_transfer_targets(ex, X_meas, s_ref, s_meas, ds, rate, P, V)
@@ -188,6 +195,30 @@ class TransferControl(WrenchFeedback):
             W_des = self._pose_wrench(ex, X_meas, V_meas, X_ref, V_ref)
         self._apply_forces(X_meas, V_meas, P_meas, on, env, W_des, P, V)
         return P, V, s_ref, s_meas
+
+    def _squeeze_of(self, fingers: Sequence[ObjectContact | None], X: Pose) -> float:
+        """The squeeze of a grasp at ``X`` (:func:`grasp_squeeze`): enough to bring every
+        planned finger force (normal ``N_i``, tangential ``T_i``) within ``1 / squeeze_safety``
+        of its friction cone, ``s = max_i (squeeze_safety T_i / mu_f - N_i)``, when the two
+        contacts are antipodal within the fingers' QP cones; at most half ``max_force`` (the
+        drive saturates at ``max_force`` whatever is asked), never less than
+        ``params.squeeze`` (only that when not antipodal: squeezing along a line outside a
+        finger's cone would make it slip, and turn the object in the grasp).
+
+        The planner keeps a grasp's forces in their cones, but one finger may carry most of the
+        weight near its cone's edge; on fingers with less friction than the model it slips.
+        """
+        pr = self.params
+        on = [c for c in fingers if c is not None]
+        mu_f = self.scenario.robot.friction
+        if pr.squeeze_safety <= 0 or not antipodal(X, on, pr.finger_friction_margin * mu_f):
+            return pr.squeeze
+        need = 0.0
+        for c in on:
+            f_n = -float(c.f_O @ c.n_O)
+            f_t = abs(float(c.f_O @ np.array([-c.n_O[1], c.n_O[0]])))
+            need = max(need, pr.squeeze_safety * f_t / mu_f - f_n)
+        return max(pr.squeeze, min(need, 0.5 * self.scenario.robot.max_force))
 
     def _paper_transfer_targets(
         self,

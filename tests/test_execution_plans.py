@@ -41,8 +41,9 @@ CASES = [
             "at 40 contact points ends 235 mm and 31 deg off: its pushes of steps 10-17 time "
             "out while the box slides on one vertex, and it is stopped off the plan at step 18 "
             "(without margins, and at 0.2, the plan executes; at 0.25 and 0.3 it does not; "
-            "the support target moved the failure from step 17 to 19, the controller's "
-            "sticking bound of half the friction and the slide integral to step 18)",
+            "the support target moved the failure from step 17 to 19; with the slide "
+            "integral, the sticking bound of half the friction and the grasp's squeeze it "
+            "is at step 18)",
         ),
     ),
     pytest.param("shelf", None, id="shelf"),

@@ -7,81 +7,27 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import networkx as nx
-import numpy as np
 import pytest
+from rcg_paths import built_graph, tumble_path
 
 import hierplan
-from hierplan.contact_detection import detect_contact_state
-from hierplan.contacts import ContactState
-from hierplan.geometry import transform_points
-from hierplan.motion import Motion, rotation_about
 from hierplan.planners.robot_contact import (
-    FINGER_RADIUS,
-    Budget,
-    Context,
-    RobotContactGraph,
     RobotContactStatus,
-    add_pose_nodes,
-    add_transfer_edges,
     plan_robot_contacts,
-    robot_contact_points,
     step_cost,
-    transfer_setup,
     verified_path,
 )
 from hierplan.planners.robot_contact.sets import FingerSetGraph, arrangement_path, set_of
-from hierplan.programs.force_feasibility import ForceFeasibilitySolver
 from hierplan.scenario import Margins, Scenario
 
 MARGINS = [Margins.none(), Margins(0.2, 0.2, 0.05, 1)]
 
 
-@dataclass(frozen=True)
-class PN:
-    pose: np.ndarray
-    state: ContactState
-
-
-def _tumble_path(sc: Scenario, steps: int) -> tuple[list[PN], list[Motion]]:
-    """The box rotated about its bottom-right corner until it meets the block's corner."""
-    v1 = transform_points(sc.X_WO_start, sc.object.polygon.vertices[1])
-    d = sc.obstacle("block").polygon.vertices[3] - v1
-    total = math.atan2(d[1], d[0]) - math.pi / 2
-    poses = [PN(sc.X_WO_start, detect_contact_state(sc, sc.X_WO_start))]
-    motions = []
-    for _ in range(steps):
-        m = rotation_about(poses[-1].pose, v1, total / steps)
-        motions.append(m)
-        poses.append(PN(m.X_end, detect_contact_state(sc, m.X_end)))
-    return poses, motions
-
-
 def _with_fingers(sc: Scenario, n: int) -> Scenario:
     return replace(sc, robot=replace(sc.robot, fingers=n))
-
-
-def _arrangement_graph(sc: Scenario, poses, motions, count: int, margins: Margins):
-    """The graph of ordered arrangements built as the two-finger stage builds it."""
-    ctx = Context(
-        sc, robot_contact_points(sc.object.polygon, count), FINGER_RADIUS,
-        ForceFeasibilitySolver(), Budget(60.0), margins,
-    )  # fmt: skip
-    n = sc.robot.fingers
-    G = RobotContactGraph(n)
-    counts = {"transit": 0, "transfer": 0}
-    pds, transfers = [], []
-    for j, pn in enumerate(poses):
-        pd = ctx.pose_data(j, pn.pose, pn.state)
-        ctx.classify(pd, n)
-        pds.append(pd)
-        add_pose_nodes(G, pd, n, counts)
-    for j, m in enumerate(motions):
-        transfers.append(transfer_setup(ctx, j, pds[j], m))
-        add_transfer_edges(ctx, G, transfers[-1], pds[j], pds[j + 1], n, counts)
-    return ctx, G, pds, transfers
 
 
 def _cost(ctx, pds, transfers, path, top: int) -> float:
@@ -113,15 +59,15 @@ def test_arrangement_path_keeps_slots_and_places_in_free_ones():
 
 @pytest.mark.parametrize("margins", MARGINS, ids=["none", "margins"])
 @pytest.mark.parametrize("fingers, count", [(3, 6), (3, 8), (4, 5)])
-def test_set_search_matches_the_arrangement_graph(tumble, margins, fingers, count):
+def test_set_search_matches_thebuilt_graph(tumble, margins, fingers, count):
     """On small instances the stage's finger-set search finds a path with the fewest steps of
     the full arrangement graph and the same cost (or less), its arrangement path is a path of
     that graph, and the states it reaches are the arrangement graph's reachable states up to
     the order of the fingers; the arrangement graph has ``n! / (n - k)!`` nodes per set of
     ``k`` fingers."""
     sc = _with_fingers(tumble, fingers)
-    poses, motions = _tumble_path(sc, 3)
-    ctx, C, pds, transfers = _arrangement_graph(sc, poses, motions, count, margins)
+    poses, motions = tumble_path(sc, 3)
+    ctx, C, pds, transfers = built_graph(sc, poses, motions, count, margins)
     n = fingers
     start, goal = (0, (None,) * n), (len(poses) - 1, (None,) * n)
     want = verified_path(ctx, C, start, goal, pds, transfers)
@@ -150,13 +96,13 @@ def test_set_graph_transits_and_transfers_follow_the_rules(tumble):
     fits on the fingers, every transfer keeps the set and passes the transfer test; the
     states are those of the full classification."""
     sc = _with_fingers(tumble, 3)
-    poses, motions = _tumble_path(sc, 2)
+    poses, motions = tumble_path(sc, 2)
     r = plan_robot_contacts(sc, poses, motions, surface_discretization=6, margins=Margins.none())
     assert r
     G = r.rcg
     start = (0, (None,) * 3)
     G.descendants(start)  # grows the whole reachable graph
-    ctx, C, pds, transfers = _arrangement_graph(sc, poses, motions, 6, Margins.none())
+    ctx, C, pds, transfers = built_graph(sc, poses, motions, 6, Margins.none())
     H = G.to_networkx()
     for u, v, d in H.edges(data=True):
         a, b = set_of(u[1]), set_of(v[1])
@@ -192,7 +138,7 @@ def test_heuristic_is_consistent_so_astar_finds_the_least_weight(tumble, margins
     the way), the A* heuristic is zero at the goal and never drops by more than an edge's
     weight: consistent, hence a lower bound, and the path found weighs what Dijkstra's does."""
     sc = _with_fingers(tumble, 3)
-    poses, motions = _tumble_path(sc, 8)
+    poses, motions = tumble_path(sc, 8)
     r = plan_robot_contacts(sc, poses, motions, surface_discretization=8, margins=margins)
     assert r
     G = r.rcg
@@ -217,11 +163,11 @@ def test_three_fingers_fail_with_the_arrangement_graphs_answers(tumble):
     answered as the arrangement graph answers them; an unstable start and no time left are
     results too."""
     weak = _with_fingers(replace(tumble, robot=replace(tumble.robot, max_force=1.0)), 3)
-    poses, motions = _tumble_path(weak, 4)
+    poses, motions = tumble_path(weak, 4)
     r = plan_robot_contacts(weak, poses, motions, surface_discretization=8)
     assert r.status is RobotContactStatus.NO_PATH and r.steps == []
     assert "no transfer from pose 0" in r.reason and "rotation" in r.reason
-    _, C, _, transfers = _arrangement_graph(weak, poses, motions, 8, r.margins)
+    _, C, _, transfers = built_graph(weak, poses, motions, 8, r.margins)
     start = (0, (None,) * 3)
     G = r.rcg
     assert start in G and (0, (None, 99, None)) not in G
@@ -229,7 +175,7 @@ def test_three_fingers_fail_with_the_arrangement_graphs_answers(tumble):
     assert G.has_transfer(0, 1) == C.has_transfer(0, 1)
     assert G.transfers[0].feasible == transfers[0].feasible
     sc = _with_fingers(tumble, 3)
-    poses, motions = _tumble_path(sc, 4)
+    poses, motions = tumble_path(sc, 4)
     r = plan_robot_contacts(sc, poses[1:], motions[1:], surface_discretization=8)
     assert r.status is RobotContactStatus.NO_PATH and "start pose" in r.reason
     r = plan_robot_contacts(sc, poses, motions, surface_discretization=8, time_limit_s=0.0)

@@ -16,27 +16,25 @@ from __future__ import annotations
 import copy
 import itertools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import networkx as nx
 import numpy as np
 import pytest
 import shapely
+from rcg_paths import PN, built_graph, tumble_path
 
 from hierplan.contact_detection import detect_contact_state, environment_contact_points
-from hierplan.contacts import ContactState, state_from_list
+from hierplan.contacts import state_from_list
 from hierplan.geometry import rotate_vectors, transform_points
-from hierplan.motion import Motion, rotation_about, translation
+from hierplan.motion import Motion, translation
 from hierplan.plan_file import Plan
 from hierplan.planners.robot_contact import (
     FINGER_RADIUS,
     Budget,
     Context,
-    RobotContactGraph,
     RobotContactStatus,
     accessible_points,
-    add_pose_nodes,
-    add_transfer_edges,
     fewest_steps_path,
     finger_count,
     finger_support,
@@ -47,13 +45,11 @@ from hierplan.planners.robot_contact import (
     robot_contact_points,
     robot_contact_space,
     step_cost,
-    transfer_setup,
     verified_path,
 )
 from hierplan.planners.robot_contact.graph import arrangements
 from hierplan.programs.force_feasibility import (
     ForceContact,
-    ForceFeasibilitySolver,
     build_motion_program,
     build_stabilization_program,
     environment_force_contacts,
@@ -66,29 +62,6 @@ from hierplan.validate_plan import validate_plan
 EQ_TOL = 1e-6
 CONE_TOL = 1e-7
 PEN_TOL = 1e-5
-
-
-@dataclass(frozen=True)
-class PN:
-    """A pose-path node as the object-pose stage hands it over."""
-
-    pose: np.ndarray
-    state: ContactState
-
-
-def tumble_path(sc: Scenario, steps: int = 14) -> tuple[list[PN], list[Motion]]:
-    """Rotate about the bottom-right corner v1 until edge e1 meets the block's corner."""
-    v1 = transform_points(sc.X_WO_start, sc.object.polygon.vertices[1])
-    corner = sc.obstacle("block").polygon.vertices[3]
-    d = corner - v1
-    total = math.atan2(d[1], d[0]) - math.pi / 2  # e1 turns from vertical onto the corner
-    poses = [PN(sc.X_WO_start, detect_contact_state(sc, sc.X_WO_start))]
-    motions = []
-    for _ in range(steps):
-        m = rotation_about(poses[-1].pose, v1, total / steps)
-        motions.append(m)
-        poses.append(PN(m.X_end, detect_contact_state(sc, m.X_end)))
-    return poses, motions
 
 
 def shelf_path(sc: Scenario) -> tuple[list[PN], list[Motion]]:
@@ -420,7 +393,7 @@ def test_compact_graph_is_the_networkx_graph_and_searched_alike(tumble, fingers,
         C, H = r.rcg, r.graph
         assert C.number_of_nodes() == r.counts.nodes
     else:  # the stage searches finger sets from three fingers on: the arrangement graph
-        C = _built_graph(sc, count, Margins.none())[1]
+        C = built_graph(sc, *tumble_path(sc, 3), count, Margins.none())[1]
         H = C.to_networkx()
     assert list(C.labels()) == list(H.nodes)
     assert C.number_of_edges() == H.number_of_edges()
@@ -446,28 +419,6 @@ def test_compact_graph_is_the_networkx_graph_and_searched_alike(tumble, fingers,
     assert C.farthest_pose(start) == len(poses) - 1
 
 
-def _built_graph(sc: Scenario, count: int, margins: Margins) -> tuple:
-    """The RCG of ``tumble_path(sc, 3)`` built as the stage builds it, with its context."""
-    poses, motions = tumble_path(sc, 3)
-    points = robot_contact_points(sc.object.polygon, count)
-    solver = ForceFeasibilitySolver()
-    ctx = Context(sc, points, FINGER_RADIUS, solver, Budget(60.0), margins)
-    n = sc.robot.fingers
-    G = RobotContactGraph(n)
-    counts = {"transit": 0, "transfer": 0}
-    pds, transfers = [], []
-    for j, pn in enumerate(poses):
-        pd = ctx.pose_data(j, pn.pose, pn.state)
-        ctx.classify(pd, n)
-        pds.append(pd)
-        add_pose_nodes(G, pd, n, counts)
-    for j, m in enumerate(motions):
-        tr = transfer_setup(ctx, j, pds[j], m)
-        transfers.append(tr)
-        add_transfer_edges(ctx, G, tr, pds[j], pds[j + 1], n, counts)
-    return ctx, G, pds, transfers
-
-
 @pytest.mark.parametrize("fingers, count", [(2, 12), (3, 6)])
 def test_compact_graph_ranks_and_removes_as_networkx(tumble, fingers, count):
     """With edge costs (the robustness ranking of the margins, and a tie-heavy one) the
@@ -475,7 +426,7 @@ def test_compact_graph_ranks_and_removes_as_networkx(tumble, fingers, count):
     and to the goal; the path the stage's search takes (``verified_path``) is that path; and
     removing transfer edges from both graphs leaves them equal and searched alike."""
     sc = replace(tumble, robot=replace(tumble.robot, fingers=fingers))
-    ctx, C, pds, transfers = _built_graph(sc, count, Margins(0.2, 0.2, 0.05, 1))
+    ctx, C, pds, transfers = built_graph(sc, *tumble_path(sc, 3), count, Margins(0.2, 0.2, 0.05, 1))
     H = C.to_networkx()
     n = fingers
     start, goal = (0, (None,) * n), (len(pds) - 1, (None,) * n)

@@ -252,29 +252,9 @@ class Context:
 
     def classify(self, pd: PoseData, n: int) -> None:
         """Fills ``pd.stable`` for every accessible finger set of size ``<= n`` (bottom-up)."""
-        idx = pd.accessible_indices
-        memo = self.stable_memo(pd)
         for size in range(0, n + 1):
-            for fs in itertools.combinations(idx, size):
-                known = memo.get(fs)
-                if known is not None:
-                    pd.stable[fs] = known
-                    self.reused += 1
-                    shared = memo.get(("sol", fs))
-                    if shared is not None:
-                        pd.shared[fs] = shared
-                    continue
-                if any(pd.stable[fs[:i] + fs[i + 1 :]] for i in range(size)):
-                    pd.stable[fs] = True
-                    self.inferred += 1
-                    continue
-                if pd.bound.refutes(fs):
-                    pd.stable[fs] = False
-                    self.refuted += 1
-                    continue
-                sol = self.stabilize(pd, fs)
-                pd.solutions[fs] = memo[("sol", fs)] = sol
-                pd.stable[fs] = memo[fs] = self.count(sol)
+            for fs in itertools.combinations(pd.accessible_indices, size):
+                self.stable(pd, fs)
 
     def stable(self, pd: PoseData, fs: FingerSet) -> bool:
         """Whether the accessible finger set ``fs`` is stabilisable at pose ``pd``, decided as

@@ -26,7 +26,13 @@ LONG_FILE = 600  # a file longer than this says at its top why it is one piece
 # The layers, lowest first: a module may import modules of its own layer (no circles) and of
 # the layers below it, never of a layer above. Matched by the longest prefix.
 LAYERS: list[tuple[str, ...]] = [
-    ("hierplan.geometry", "hierplan.io", "hierplan.bounded_yaml", "hierplan.arg_types"),
+    (
+        "hierplan.geometry",
+        "hierplan.io",
+        "hierplan.bounded_yaml",
+        "hierplan.arg_types",
+        "hierplan.heap",
+    ),
     ("hierplan.contacts", "hierplan.collision"),
     ("hierplan.motion",),
     ("hierplan.scenario", "hierplan.scenario_types"),

@@ -349,11 +349,17 @@ def test_nodes_equal_brute_force_and_fewer_programs_are_solved(which, margins, r
         poses, motions = poses[3:7], motions[3:6]
     r = plan_robot_contacts(sc, poses, motions, surface_discretization=8, margins=margins)
     expected = _brute_force_nodes(sc, poses, 8, r.margins)
-    assert set(r.graph.nodes) == expected
-    assert r.counts.nodes == len(expected)
+    if r:
+        nodes, count, programs = set(r.graph.nodes), r.counts.nodes, r.counts.programs_solved
+    else:  # the stage stopped before building every pose (tests/test_rcg_build.py): build all
+        assert which == "shelf" and r.reason.startswith("the goal pose")
+        ctx, G, _, _ = built_graph(sc, poses, motions, 8, r.margins)
+        nodes, count, programs = set(G.nodes), G.number_of_nodes(), ctx.solver.programs_solved
+    assert nodes == expected
+    assert count == len(expected)
     # Symmetry and inference: fewer programs than candidate states.
     assert all((j, c[::-1]) in expected for j, c in expected)
-    assert r.counts.programs_solved < r.counts.candidates
+    assert programs < r.counts.candidates
 
 
 def test_transit_edges_follow_the_paper_rule(tumble):

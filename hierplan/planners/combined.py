@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from hierplan.heap import with_frozen_heap
 from hierplan.plan_file import Failure
 from hierplan.planners.result import (
     Attempt,
@@ -205,6 +206,7 @@ def build_combined_graph(
     )
 
 
+@with_frozen_heap
 def plan_combined(
     scenario: Scenario,
     *,

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
+from hierplan.heap import with_frozen_heap
 from hierplan.planners.result import PLANNERS, Backtracking, PlanResult, ProgressCallback
 from hierplan.planners.run import with_parameters
 
@@ -14,6 +15,7 @@ if TYPE_CHECKING:
     from hierplan.scenario import Margins, Scenario
 
 
+@with_frozen_heap
 def plan(
     scenario: Scenario,
     *,

@@ -26,6 +26,7 @@ import numpy as np
 
 from hierplan.contact_detection import detect_contact_state
 from hierplan.contacts import ContactState, less_constrained_neighbours, state_to_str
+from hierplan.heap import with_frozen_heap
 from hierplan.planners.object_contact.pieces import (
     Piece,
     contained_piece_pairs,
@@ -98,6 +99,7 @@ class _Builder:
                         stack.append(n)
 
 
+@with_frozen_heap
 def plan_object_contacts(
     scenario: Scenario,
     *,

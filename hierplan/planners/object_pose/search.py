@@ -21,6 +21,7 @@ import networkx as nx
 
 from hierplan.contacts import ContactState, PrincipalContact, state_contains, state_to_str
 from hierplan.geometry import Pose
+from hierplan.heap import with_frozen_heap
 from hierplan.planners.object_pose.graph import (
     OPGBuilder,
     OPGTimeoutError,
@@ -67,6 +68,7 @@ def _check_contact_path(scenario: Scenario, contact_path: Sequence[ContactState]
             )
 
 
+@with_frozen_heap
 def plan_object_poses(
     scenario: Scenario,
     contact_path: Sequence[ContactState],

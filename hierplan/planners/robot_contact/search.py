@@ -18,9 +18,10 @@ Search
 
 Margins
     The stage plans with the scenario's margins (``planner.margin``); when they admit no path it
-    plans again without margins (the paper's planner), and if that finds one, with half the
-    margins, and keeps the most robust that held (:meth:`Margins.fallbacks`): a task feasible
-    only without margins still plans. The result records the margins that held.
+    plans again with half of them, then without margins (the paper's planner), and keeps the
+    first that holds (:meth:`Margins.fallbacks`): a task feasible only without margins still
+    plans, and when none holds the reason is the paper planner's. The result records the
+    margins that held.
 """
 
 from __future__ import annotations
@@ -34,10 +35,19 @@ from typing import TYPE_CHECKING, Any, Protocol
 import networkx as nx
 import numpy as np
 
-from hierplan.contacts import ContactState, state_to_str
+from hierplan.contacts import ContactState
 from hierplan.geometry import Pose
+from hierplan.heap import with_frozen_heap
 from hierplan.motion import Motion
 from hierplan.planners.robot_contact.accessibility import FINGER_RADIUS
+from hierplan.planners.robot_contact.build import (
+    build_arrangement_graph,
+    failing_at_samples,
+    more_to_test,
+    ranked_transfers,
+    remove_transfers,
+    unstable_end_reason,
+)
 from hierplan.planners.robot_contact.discretization import (
     Fingers,
     FingerSet,
@@ -58,9 +68,6 @@ from hierplan.planners.robot_contact.feasibility import (
 )
 from hierplan.planners.robot_contact.graph import (
     RobotContactGraph,
-    add_pose_nodes,
-    add_transfer_edges,
-    arrangements,
 )
 from hierplan.planners.robot_contact.result import (
     EnvironmentStep,
@@ -111,6 +118,7 @@ def _check_path(poses: Sequence[PoseNodeLike], motions: Sequence[Motion]) -> Non
             raise ValueError(f"motion {j} does not move the object")
 
 
+@with_frozen_heap
 def plan_robot_contacts(
     scenario: Scenario,
     poses: Sequence[PoseNodeLike],
@@ -149,12 +157,9 @@ def plan_robot_contacts(
     if time_limit_s is None:
         time_limit_s = scenario.planner.time_limit_s
     first = scenario.planner.margin if margins is None else margins
-    levels = first.fallbacks()
-    # the margins first, then none; if none holds, the ones between
-    order = [levels[0], levels[-1], *levels[1:-1]] if len(levels) > 2 else list(levels)
     best: RobotContactResult | None = None
     runs: list[RobotContactResult] = []
-    for i, m in enumerate(order):
+    for m in first.fallbacks():
         left = time_limit_s - (time.perf_counter() - t0)
         rc = _plan_at(scenario, poses, motions, n_c=surface_discretization,
                       finger_radius=finger_radius, solver=solver, time_limit_s=left,
@@ -163,9 +168,8 @@ def plan_robot_contacts(
         if rc.status is RobotContactStatus.TIMEOUT:
             best = best if best else rc
             break
-        if rc or best is None or i == 1:
-            best = rc  # a later level that holds is more robust than none; else none's reason
-        if (i == 0 and rc) or (i == 1 and not rc):
+        best = rc  # the first level that holds; if none does, the last's (no margins) reason
+        if rc:
             break
     assert best is not None
     return _summed(best, runs, time.perf_counter() - t0)
@@ -232,46 +236,38 @@ def _plan_at(
             status, reason, G, steps, c, time.perf_counter() - t0, points=points, margins=margins
         )
 
+    none = (None,) * n
+    start, goal = (0, none), (len(poses) - 1, none)
+    of = None if ctx.margins.is_none else _step_cost_of(ctx, pds, transfers)
     try:
-        for j, pn in enumerate(poses):
-            pd = ctx.pose_data(j, pn.pose, pn.state)
-            if not by_sets:  # the finger-set graph decides the sets it reaches, when it does
-                ctx.classify(pd, n)
-            pds.append(pd)
-            if not by_sets:
-                add_pose_nodes(G, pd, n, counts)
-            if ctx.budget.expired():
-                raise BudgetExpiredError
-        for j, m in enumerate(motions):
-            tr = transfer_setup(ctx, j, pds[j], m)
-            transfers.append(tr)
-            if not by_sets:
-                add_transfer_edges(ctx, G, tr, pds[j], pds[j + 1], n, counts)
         if by_sets:
-            cost = None if ctx.margins.is_none else _step_cost_of(ctx, pds, transfers)
-            G = FingerSetGraph(ctx, pds, transfers, cost, n)
+            for j, pn in enumerate(poses):
+                pds.append(ctx.pose_data(j, pn.pose, pn.state))
+                if ctx.budget.expired():
+                    raise BudgetExpiredError
+            transfers += [transfer_setup(ctx, j, pds[j], m) for j, m in enumerate(motions)]
+            G = FingerSetGraph(ctx, pds, transfers, of, n)
+            stop = next(
+                ((label, pds[v[0]]) for v, label in ((start, "start"), (goal, "goal"))
+                 if v not in G),
+                None,
+            )  # fmt: skip
+        else:
+            stop = build_arrangement_graph(ctx, G, poses, motions, counts, of, pds, transfers)
     except BudgetExpiredError:
         return finish(
             RobotContactStatus.TIMEOUT,
             f"time limit of {time_limit_s:g} s reached while building the robot contact graph",
             [],
         )
-
-    none = (None,) * n
-    start, goal = (0, none), (len(poses) - 1, none)
-    for node, label in ((start, "start"), (goal, "goal")):
-        if node not in G:
-            pd = pds[node[0]]
-            sol = pd.solutions.get(())  # None when the answer was shared (force_key)
-            if sol is None:
-                sol = ctx.stabilize(pd, ())
-            why = f" ({sol.reason})" if sol.reason else ""
-            return finish(
-                RobotContactStatus.NO_PATH,
-                f"the {label} pose {np.round(pd.X, 4).tolist()} is not statically stable without "
-                f"fingers in contact state {state_to_str(pd.state)}{why}",
-                [],
-            )
+    if stop is not None:
+        label, pd = stop
+        reason = (
+            unstable_end_reason(ctx, pd, label)
+            if pd is not None
+            else _no_path_reason(G, start, transfers, pds, ctx.max_force)
+        )
+        return finish(RobotContactStatus.NO_PATH, reason, [])
     try:
         if isinstance(G, FingerSetGraph):
             path = verified_set_path(ctx, G)
@@ -377,11 +373,14 @@ def verified_path(
     margins: the paper's ranking) whose transfers also pass at their sampled poses
     (:func:`~hierplan.planners.robot_contact.feasibility.samples_feasible`): a transfer of the
     path that fails has its edges (every arrangement of its finger set along that motion)
-    removed from ``G`` and the search runs again. ``None`` when no path is left."""
-    if ctx.margins.is_none:
+    removed from ``G`` and the search runs again; after a motion's second failure the next
+    best-ranked of its transfers are tested too, in doubling batches
+    (:func:`~hierplan.planners.robot_contact.feasibility.more_to_test`), and those that fail
+    removed with it. ``None`` when no path is left."""
+    of = None if ctx.margins.is_none else _step_cost_of(ctx, pds, transfers)
+    if of is None:
         cost = None
     else:
-        of = _step_cost_of(ctx, pds, transfers)
         block, pose, sets = G.blocks()
         seen: dict[tuple[int | None, int], float] = {}  # (motion or None, block) -> cost
 
@@ -394,6 +393,7 @@ def verified_path(
             return c
 
     G.weigh(cost)  # once: the removals below leave the other edges' weights as they are
+    failures: dict[int, int] = {}  # motion -> transfers of the paths found that failed
     while True:
         path = G.weighted_path(start, goal)
         if path is None or ctx.margins.transfer_poses <= 1:
@@ -409,11 +409,11 @@ def verified_path(
         if bad is None:
             return path
         j, k, motion, fs = bad
-        transfers[motion].feasible[fs] = False
-        n = len(start[1])
-        G.remove_edges_from(
-            [((j, c), (k, c)) for c in arrangements(fs, n) if G.has_edge((j, c), (k, c))]
-        )
+        tr = transfers[motion]
+        failures[motion] = failures.get(motion, 0) + 1
+        count = more_to_test(failures[motion])
+        more = ranked_transfers(tr, j, of, without=fs) if count else []
+        remove_transfers(G, tr, j, k, [fs, *failing_at_samples(ctx, tr, more, count)])
 
 
 def step_cost(

@@ -17,10 +17,11 @@ from hierplan.planners.robot_contact.build import (
     failing_at_samples,
     first_passing,
     more_to_test,
+    no_path_reason,
     ranked_transfers,
     unstable_end_reason,
 )
-from hierplan.planners.robot_contact.search import _no_path_reason, _plan_at, verified_path
+from hierplan.planners.robot_contact.search import plan_at_margins, verified_path
 from hierplan.programs.force_feasibility import ForceFeasibilitySolver
 from hierplan.scenario import Margins, Scenario
 
@@ -48,8 +49,10 @@ def _shelf_slide_off(sc: Scenario) -> tuple[list[PN], list[Motion]]:
 
 def _one_level(sc: Scenario, poses, motions, count: int, margins: Margins):  # noqa: ANN001
     solver = ForceFeasibilitySolver()
-    return _plan_at(sc, poses, motions, n_c=count, finger_radius=FINGER_RADIUS, solver=solver,
-                    time_limit_s=60.0, margins=margins)  # fmt: skip
+    return plan_at_margins(
+        sc, poses, motions, n_c=count, finger_radius=FINGER_RADIUS, solver=solver,
+        time_limit_s=60.0, margins=margins,
+    )  # fmt: skip
 
 
 def _whole_graph_answer(sc: Scenario, poses, motions, count: int, margins: Margins):  # noqa: ANN001
@@ -62,7 +65,7 @@ def _whole_graph_answer(sc: Scenario, poses, motions, count: int, margins: Margi
         if node not in G:
             return None, unstable_end_reason(ctx, pds[node[0]], label), ctx.solver.programs_solved
     path = verified_path(ctx, G, start, goal, pds, transfers)
-    why = "" if path else _no_path_reason(G, start, transfers, pds, ctx.max_force)
+    why = "" if path else no_path_reason(G, start, transfers, pds, ctx.max_force)
     return path, why, ctx.solver.programs_solved
 
 

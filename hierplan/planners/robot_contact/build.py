@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hierplan.contacts import state_to_str
-from hierplan.planners.robot_contact.discretization import FingerSet
+from hierplan.planners.robot_contact.discretization import FingerSet, Node
 from hierplan.planners.robot_contact.feasibility import (
     BudgetExpiredError,
     Context,
@@ -45,6 +45,7 @@ from hierplan.planners.robot_contact.graph import (
     add_transfer_edges,
     arrangements,
 )
+from hierplan.planners.robot_contact.sets import FingerSetGraph
 
 if TYPE_CHECKING:
     from hierplan.motion import Motion
@@ -202,3 +203,57 @@ def build_arrangement_graph(
         if not crossed:
             return "motion", None
     return None
+
+
+def no_path_reason(
+    G: RobotContactGraph | FingerSetGraph,
+    start: Node,
+    transfers: list[Transfer],
+    pds: list[PoseData],
+    max_force: float,
+) -> str:
+    """Why ``G`` holds no path from ``start``: the farthest pose reached and what stops its
+    transfer (no set stabilisable at both poses, none realising it, or none of those reached)."""
+    reach = G.descendants(start) | {start}
+    far = max(j for j, _ in reach)
+    if isinstance(G, FingerSetGraph) and far < len(pds) - 1:
+        G.settle_transfers(far)  # the reasons below read every set's answer
+    if far == len(pds) - 1:
+        return (
+            "the goal pose is reached but never with every finger released (no transit to the "
+            "goal state with no fingers)"
+        )
+    tr = transfers[far]
+    m = tr.motion
+    what = f"{tr.report_type} {np.round(m.direction, 4).tolist()}"
+    if m.type == "rotation":
+        what += f" about {np.round(m.pivot_W, 4).tolist()}"
+    head = (
+        f"no transfer from pose {far} {np.round(pds[far].X, 4).tolist()} to pose {far + 1} "
+        f"({what}) can be realised"
+    )
+    if tr.env is None:
+        return f"{head}: {tr.reason}"
+    ok = [fs for fs, v in tr.feasible.items() if v]
+    reachable = {tuple(sorted(p for p in c if p is not None)) for j, c in reach if j == far}
+    if not tr.feasible:
+        a = sum(pds[far].stable.values())
+        b = sum(pds[far + 1].stable.values())
+        return (
+            f"{head}: no finger set is stabilisable at both poses ({a} finger sets at pose "
+            f"{far}, {b} at pose {far + 1}, none in common)"
+        )
+    if not ok:
+        test = (
+            "hold the object by themselves in force closure"
+            if tr.prehensile
+            else "produce the motion wrench of eq. (3)"
+        )
+        return (
+            f"{head}: none of the {len(tr.feasible)} finger sets stabilisable at both poses can "
+            f"{test} with finger forces <= {max_force:g} N"
+        )
+    return (
+        f"{head} from the finger contacts reachable at pose {far}: {len(ok)} finger sets "
+        f"realise it, none of them among the {len(reachable)} reachable"
+    )

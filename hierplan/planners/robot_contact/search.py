@@ -44,6 +44,7 @@ from hierplan.planners.robot_contact.build import (
     build_arrangement_graph,
     failing_at_samples,
     more_to_test,
+    no_path_reason,
     ranked_transfers,
     remove_transfers,
     unstable_end_reason,
@@ -161,7 +162,7 @@ def plan_robot_contacts(
     runs: list[RobotContactResult] = []
     for m in first.fallbacks():
         left = time_limit_s - (time.perf_counter() - t0)
-        rc = _plan_at(scenario, poses, motions, n_c=surface_discretization,
+        rc = plan_at_margins(scenario, poses, motions, n_c=surface_discretization,
                       finger_radius=finger_radius, solver=solver, time_limit_s=left,
                       margins=m)  # fmt: skip
         runs.append(rc)
@@ -191,7 +192,7 @@ def _summed(
     return dataclasses.replace(rc, counts=counts, time_s=time_s, levels_tried=len(runs))
 
 
-def _plan_at(
+def plan_at_margins(
     scenario: Scenario,
     poses: Sequence[PoseNodeLike],
     motions: Sequence[Motion],
@@ -202,7 +203,10 @@ def _plan_at(
     time_limit_s: float,
     margins: Margins,
 ) -> RobotContactResult:
-    """:func:`plan_robot_contacts` with ``margins`` only."""
+    """:func:`plan_robot_contacts` with ``margins`` only: no fallback to fewer.
+
+    ``n_c`` is the surface discretization (default: the scenario's); the other arguments as
+    in :func:`plan_robot_contacts`, all required."""
     t0 = time.perf_counter()
     n_c = n_c or scenario.planner.surface_discretization
     points = robot_contact_points(scenario.object.polygon, n_c)
@@ -265,7 +269,7 @@ def _plan_at(
         reason = (
             unstable_end_reason(ctx, pd, label)
             if pd is not None
-            else _no_path_reason(G, start, transfers, pds, ctx.max_force)
+            else no_path_reason(G, start, transfers, pds, ctx.max_force)
         )
         return finish(RobotContactStatus.NO_PATH, reason, [])
     try:
@@ -281,7 +285,7 @@ def _plan_at(
         )
     if path is None:
         return finish(
-            RobotContactStatus.NO_PATH, _no_path_reason(G, start, transfers, pds, ctx.max_force), []
+            RobotContactStatus.NO_PATH, no_path_reason(G, start, transfers, pds, ctx.max_force), []
         )
     try:
         steps = _steps(ctx, path, pds, transfers)
@@ -465,58 +469,6 @@ def _step_cost_of(
         return margins_of(pds[j], ("p", j), fs)
 
     return of
-
-
-def _no_path_reason(
-    G: RobotContactGraph | FingerSetGraph,
-    start: Node,
-    transfers: list[Transfer],
-    pds: list[PoseData],
-    max_force: float,
-) -> str:
-    reach = G.descendants(start) | {start}
-    far = max(j for j, _ in reach)
-    if isinstance(G, FingerSetGraph) and far < len(pds) - 1:
-        G.settle_transfers(far)  # the reasons below read every set's answer
-    if far == len(pds) - 1:
-        return (
-            "the goal pose is reached but never with every finger released (no transit to the "
-            "goal state with no fingers)"
-        )
-    tr = transfers[far]
-    m = tr.motion
-    what = f"{tr.report_type} {np.round(m.direction, 4).tolist()}"
-    if m.type == "rotation":
-        what += f" about {np.round(m.pivot_W, 4).tolist()}"
-    head = (
-        f"no transfer from pose {far} {np.round(pds[far].X, 4).tolist()} to pose {far + 1} "
-        f"({what}) can be realised"
-    )
-    if tr.env is None:
-        return f"{head}: {tr.reason}"
-    ok = [fs for fs, v in tr.feasible.items() if v]
-    reachable = {_key(c) for j, c in reach if j == far}
-    if not tr.feasible:
-        a = sum(pds[far].stable.values())
-        b = sum(pds[far + 1].stable.values())
-        return (
-            f"{head}: no finger set is stabilisable at both poses ({a} finger sets at pose "
-            f"{far}, {b} at pose {far + 1}, none in common)"
-        )
-    if not ok:
-        test = (
-            "hold the object by themselves in force closure"
-            if tr.prehensile
-            else "produce the motion wrench of eq. (3)"
-        )
-        return (
-            f"{head}: none of the {len(tr.feasible)} finger sets stabilisable at both poses can "
-            f"{test} with finger forces <= {max_force:g} N"
-        )
-    return (
-        f"{head} from the finger contacts reachable at pose {far}: {len(ok)} finger sets "
-        f"realise it, none of them among the {len(reachable)} reachable"
-    )
 
 
 # --------------------------------------------------------------------------------- steps

@@ -127,9 +127,8 @@ def remove_transfers(
     arrangement) from ``G``."""
     for fs in sets:
         tr.feasible[fs] = False
-        G.remove_edges_from(
-            [((j, c), (k, c)) for c in arrangements(fs, G.fingers) if G.has_edge((j, c), (k, c))]
-        )
+        # no has_edge test: it would build the networkx graph of a graph still growing
+        G.remove_edges_from([((j, c), (k, c)) for c in arrangements(fs, G.fingers)])
 
 
 def unstable_end_reason(ctx: Context, pd: PoseData, label: str) -> str:

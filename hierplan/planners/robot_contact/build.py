@@ -15,8 +15,11 @@ build stops as soon as one cannot be crossed:
 
 A stop's reason is the one the search would give on the whole graph: nothing beyond the motion
 that cannot be crossed is reachable, so what the reason reads (the farthest pose reached, its
-transfer) is built. When margins admit no path (a level of the fallback,
-:meth:`Margins.fallbacks`), the stage then skips the poses after the stop and every search.
+transfer) is built. (With sampled transfer poses the stop has tested every transfer of the
+motion at its samples, the search only those it reached, so the two may word the reason
+differently; such a level is never the fallback's last, whose reason is the one reported.)
+When margins admit no path (a level of the fallback, :meth:`Margins.fallbacks`), the stage
+then skips the poses after the stop and every search.
 
 The search's repeated runs when a transfer fails at its samples are cut in the same spirit
 (:func:`more_to_test`, :func:`failing_at_samples`).

@@ -16,9 +16,11 @@ from sweep_helpers import PUSH
 
 import hierplan
 from hierplan.bench.calibration import (
+    DRIFT_TOLERANCE,
     UNIT_HEADER,
     Calibration,
     Timing,
+    drift_line,
     measure,
     reference_contacts,
     reference_feasible_point,
@@ -138,6 +140,26 @@ def test_measure_gives_positive_finite_medians_over_the_repetitions_asked():
 
 
 # ------------------------------------------------------------------ in the reports
+
+
+def _scaled(cal: Calibration, clarabel: float, pymunk: float) -> Calibration:
+    def times(t: Timing, f: float) -> Timing:
+        return Timing(t.median_s * f, t.q1_s * f, t.q3_s * f, t.repeats, t.warmup)
+
+    return Calibration(
+        times(cal.clarabel, clarabel), times(cal.clarabel_call, clarabel), times(cal.pymunk, pymunk)
+    )
+
+
+@pytest.mark.parametrize(
+    ("clarabel", "pymunk", "changed"),
+    [(1.0, 1.0, False), (1.19, 0.81, False), (1.85, 1.0, True), (1.0, 0.7, True), (0.5, 2.0, True)],
+)
+def test_the_end_calibration_says_when_the_machine_changed_speed(clarabel, pymunk, changed):
+    assert DRIFT_TOLERANCE == 0.2
+    line = drift_line(FAKE, _scaled(FAKE, clarabel, pymunk))
+    assert f"({clarabel:.2f}x the start's)" in line and f"({pymunk:.2f}x)" in line
+    assert ("speed changed during this run" in line) is changed
 
 
 def test_the_header_records_the_calibration():

@@ -352,6 +352,42 @@ UNITS_NOTE = (
 """The speed-target table's note: what the unit columns are and how to compare machines."""
 
 
+DRIFT_TOLERANCE = 0.2
+"""How far (relative) the calibration measured at a run's end may be from its start before the
+run's report says the machine's speed changed."""
+
+
+def drift_line(start: Calibration, end: Calibration) -> str:
+    """The report's line on the calibration measured again at the end of a run.
+
+    Machines here change speed by up to 2x for minutes at a time: a run whose reference solve
+    or query took more than :data:`DRIFT_TOLERANCE` longer or shorter at the end than at the
+    start is said to be one whose seconds compare neither with another run's nor row to row.
+
+    >>> t = lambda us: Timing(us * 1e-6, us * 1e-6, us * 1e-6, 1, 0)
+    >>> a = Calibration(t(65.0), t(80.0), t(14.0))
+    >>> "changed" in drift_line(a, Calibration(t(70.0), t(85.0), t(15.0)))
+    False
+    >>> "changed" in drift_line(a, Calibration(t(120.0), t(150.0), t(30.0)))
+    True
+    """
+    rc = end.clarabel.median_s / start.clarabel.median_s
+    rp = end.pymunk.median_s / start.pymunk.median_s
+    line = (
+        f"Calibration measured again at the end of the run: Clarabel reference solve "
+        f"{end.clarabel.describe()} ({rc:.2f}x the start's), pymunk reference query "
+        f"{end.pymunk.describe()} ({rp:.2f}x)."
+    )
+    lo, hi = 1.0 - DRIFT_TOLERANCE, 1.0 + DRIFT_TOLERANCE
+    if not (lo <= rc <= hi and lo <= rp <= hi):
+        line += (
+            f" **The machine's speed changed during this run by more than "
+            f"{DRIFT_TOLERANCE:.0%}: its seconds compare neither with another run's nor "
+            "reliably row to row; run it again.**"
+        )
+    return line
+
+
 def duration(seconds: float | None) -> str | None:
     """``120 s``, ``33.7 s``, ``0.98 s``, ``12.3 ms`` or ``624 µs`` (``None`` stays ``None``,
     a ``*`` cell).

@@ -19,6 +19,7 @@ from hierplan.bench.calibration import (
     UNIT_HEADER,
     UNITS_NOTE,
     Calibration,
+    drift_line,
     measure,
     target_rows,
 )
@@ -325,10 +326,11 @@ def table_2_report(rep: Report, cells: dict, cfg: BenchConfig) -> None:
 
 def _finish(cfg: BenchConfig, rep: Report, t_start: float, cal: Calibration) -> str:
     whole = time.perf_counter() - t_start
+    drift = drift_line(cal, measure())
     if cfg.tables is not None:
-        return _finish_alone(cfg, rep, whole, cal)
+        return _finish_alone(cfg, rep, whole, cal, drift)
     rep.owner = None
-    rep.text(f"Whole benchmark: {whole:.0f} s.")
+    rep.text(f"Whole benchmark: {whole:.0f} s. {drift}")
     doc = "\n\n".join(rep.sections) + "\n"
     kept = kept_sections(cfg.out, EXTRA_SECTIONS)  # e.g. the family benchmark's
     if kept:
@@ -352,10 +354,12 @@ def alone_line(cfg: BenchConfig, cal: Calibration, whole_s: float) -> str:
     )
 
 
-def _finish_alone(cfg: BenchConfig, rep: Report, whole_s: float, cal: Calibration) -> str:
+def _finish_alone(
+    cfg: BenchConfig, rep: Report, whole_s: float, cal: Calibration, drift: str
+) -> str:
     """The tables asked for (header first), written into ``cfg.out`` in place of the same
     tables there (appended where the file has none), the rest of the file kept."""
-    line = alone_line(cfg, cal, whole_s)
+    line = f"{alone_line(cfg, cal, whole_s)}\n\n{drift}"
     texts: dict[str, str] = {}
     for owner, text in zip(rep.owners, rep.sections, strict=True):
         if owner is not None:

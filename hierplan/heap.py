@@ -12,8 +12,8 @@ generation (:func:`gc.freeze`) and back into the oldest one when it is left
 (:func:`gc.unfreeze`). The objects made inside are collected as always, so a plan's own cycles
 are freed as they are made. Nested and concurrent uses (threads) share one freeze: the first to
 enter freezes, the last to leave unfreezes. When objects were already frozen at the first
-entry (an application that freezes its heap itself, for example before forking), it leaves
-them, and those it froze, frozen.
+entry (an application that freezes its heap itself, for example before forking), it does
+nothing: freezing again would keep whatever garbage is alive at each entry forever.
 
 The stages' entry points run in it (:func:`with_frozen_heap`); a caller can wrap more.
 """
@@ -51,7 +51,8 @@ def frozen_heap() -> Iterator[None]:
     with _lock:
         if _depth == 0:
             _unfreeze = gc.get_freeze_count() == 0
-            gc.freeze()
+            if _unfreeze:
+                gc.freeze()
         _depth += 1
     try:
         yield

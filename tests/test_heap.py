@@ -38,12 +38,14 @@ def test_an_error_inside_unfreezes():
     assert gc.get_freeze_count() == 0
 
 
-def test_a_heap_frozen_before_stays_frozen():
+def test_a_heap_frozen_before_is_left_as_it_is():
     gc.freeze()
     before = gc.get_freeze_count()
+    junk = [[] for _ in range(100)]  # alive at entry: not frozen by the stage
     with frozen_heap():
-        pass
-    assert gc.get_freeze_count() >= before > 0
+        assert gc.get_freeze_count() == before
+    assert gc.get_freeze_count() == before > 0
+    del junk
 
 
 def test_objects_made_inside_are_collected():

@@ -107,17 +107,20 @@ def test_the_path_is_the_whole_graphs(tumble, count, margins):
     assert _points(r) == [(j, c) for j, c in path]
 
 
-def test_an_unstable_goal_stops_before_any_node(shelf):
-    # The shelf's slide end, lift and carry: the carried pose is free, not stable alone.
+def test_an_unstable_goal_gives_the_whole_graphs_reason_and_reach(shelf):
+    # The shelf's slide end, lift and carry: the carried pose is free, not stable alone. The
+    # graph is still built, so the planner's backtracking reads the same farthest pose.
     from test_robot_contact import shelf_path
 
     poses, motions = shelf_path(shelf)
     poses, motions = poses[3:7], motions[3:6]
     r = _one_level(shelf, poses, motions, 8, Margins.none())
-    _, why, programs = _whole_graph_answer(shelf, poses, motions, 8, Margins.none())
+    _, why, _ = _whole_graph_answer(shelf, poses, motions, 8, Margins.none())
     assert r.reason == why and why.startswith("the goal pose")
-    assert r.counts.nodes == 0
-    assert r.counts.programs_solved < programs
+    _, G, _, _ = built_graph(shelf, poses, motions, 8, Margins.none())
+    start = (0, (None, None))
+    assert r.rcg.farthest_pose(start) == G.farthest_pose(start)
+    assert r.counts.nodes == G.number_of_nodes()
 
 
 def test_the_fallback_goes_on_after_a_stop(tumble):
@@ -144,3 +147,27 @@ def test_batches_test_the_best_ranked_untested_transfers(shelf):
     ok, failed = first_passing(ctx, tr, ranked)
     assert not ok and failed == ranked
     assert [more_to_test(f) for f in range(1, 6)] == [0, 1, 3, 7, 15]
+
+
+def test_a_half_level_out_of_time_still_lets_the_papers_level_run(tumble, monkeypatch):
+    from hierplan.planners.robot_contact import RobotContactStatus, search
+
+    sc = _weak(tumble, 0.3)
+    poses, motions = tumble_path(sc, 6)
+    real, budgets = search.plan_at_margins, {}
+
+    def half_runs_out(*args, **kwargs):  # noqa: ANN002, ANN003
+        m = kwargs["margins"]
+        budgets[m.friction] = kwargs["time_limit_s"]
+        r = real(*args, **kwargs)
+        return (
+            dataclasses.replace(r, status=RobotContactStatus.TIMEOUT)
+            if m == MARGINS.scaled(0.5)
+            else r
+        )
+
+    monkeypatch.setattr(search, "plan_at_margins", half_runs_out)
+    r = plan_robot_contacts(sc, poses, motions, surface_discretization=8, margins=MARGINS,
+                            time_limit_s=60.0)  # fmt: skip
+    assert r and r.margins == Margins.none() and r.levels_tried == 3
+    assert budgets[0.15] <= budgets[0.3] / 2 + 1e-9 < budgets[0.0]

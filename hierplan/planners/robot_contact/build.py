@@ -1,11 +1,12 @@
 """Building the arrangement graph along the pose path, with the stops that need no search.
 
-:func:`build_arrangement_graph` classifies the start and the goal pose first, then adds the
-poses' nodes and the motions' transfers in path order (the graph's node numbers and edge order
-are those of adding every pose, then every motion). Every path crosses every motion, so the
-build stops as soon as one cannot be crossed:
+:func:`build_arrangement_graph` adds the poses' nodes and the motions' transfers in path order,
+classifying each pose as it comes (the graph's node numbers and edge order are those of adding
+every pose, then every motion). Every path crosses every motion, so the build stops as soon as
+one cannot be crossed:
 
-- the start or the goal pose is not stable without fingers;
+- the start pose is not stable without fingers (a goal that is not is reported when the build
+  ends or stops, as the whole graph reports it);
 - a motion has no transfer edge (no finger set realises it at its start);
 - with sampled transfer poses (``Margins.transfer_poses > 1``), no transfer of a motion passes
   at its samples: its transfers are tested there best-ranked first until one passes
@@ -160,10 +161,10 @@ def build_arrangement_graph(
     as they are made) until the graph cannot hold a path (module doc).
 
     Returns:
-        ``None`` when every motion can be crossed; otherwise ``("start" | "goal", pose data)``
-        for an end pose that is not a node (:func:`unstable_end_reason`), or
-        ``("motion", None)`` when the last motion added cannot be crossed (the caller reads the
-        reason off the graph built so far).
+        ``None`` when every motion can be crossed and both end poses are nodes; otherwise
+        ``("start" | "goal", pose data)`` for an end pose that is not a node
+        (:func:`unstable_end_reason`), or ``("motion", None)`` when the last motion added
+        cannot be crossed (the caller reads the reason off the graph built so far).
 
     Raises:
         BudgetExpiredError: when the context's time budget runs out.
@@ -180,9 +181,15 @@ def build_arrangement_graph(
                 raise BudgetExpiredError
         return pd
 
-    for j, label in ((0, "start"), (last, "goal")):
-        if not data(j).stable.get((), False):
-            return label, data(j)
+    if not data(0).stable.get((), False):
+        return "start", data(0)
+
+    def stopped() -> tuple[str, PoseData | None]:
+        # the goal's reason comes first, as on the whole graph (the graph built so far holds
+        # what is reachable from the start, so the planner's backtracking reads the same)
+        goal = data(last)
+        return ("goal", goal) if not goal.stable.get((), False) else ("motion", None)
+
     sampled = ctx.margins.transfer_poses > 1
     held: FingerSet | None = None  # the set that crossed the motion before, tested first
     for j in range(last + 1):
@@ -203,7 +210,9 @@ def build_arrangement_graph(
         if ctx.budget.expired():
             raise BudgetExpiredError
         if not crossed:
-            return "motion", None
+            return stopped()
+    if not pds[last].stable.get((), False):
+        return "goal", pds[last]
     return None
 
 

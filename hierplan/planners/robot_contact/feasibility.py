@@ -472,7 +472,7 @@ def _with_samples(ctx: Context, tr: Transfer, pd: PoseData) -> Transfer:
     """``tr`` with the poses after its start where its forces are tested too (module doc):
     ``transfer_poses - 1`` evenly spaced up to the end, each with its environment contacts (a
     pose where they cannot be recomputed, a contact penetrating there, is left out); listed
-    when first asked for (only the transfers of a path found are)."""
+    when first asked for (the transfers the build's crossing test or a path found reaches)."""
 
     def sampler() -> list[tuple[np.ndarray, list[ForceContact]]]:
         out, n = [], ctx.margins.transfer_poses
@@ -557,10 +557,11 @@ def transfer_feasible(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -
 
 def samples_feasible(ctx: Context, tr: Transfer, fs: FingerSet) -> bool:
     """Whether the fingers ``fs`` also realise transfer ``tr`` at its sampled poses after the
-    start (``transfer_poses > 1``; the start is :func:`transfer_feasible`'s). The search asks
-    it only of the transfers on a path it found (lazily: an edge that fails is removed and
-    the search runs again), so the poses between are solved for few finger sets. Memoised
-    (:meth:`Context.sample_memo`)."""
+    start (``transfer_poses > 1``; the start is :func:`transfer_feasible`'s). Asked lazily:
+    by the two-finger build of each motion's best-ranked sets until one passes
+    (:mod:`~hierplan.planners.robot_contact.build`), and by the search of the transfers on a
+    path it found (an edge that fails is removed and the search runs again), so the poses
+    between are solved for few finger sets. Memoised (:meth:`Context.sample_memo`)."""
     if not tr.samples:
         return True
     memo = ctx.sample_memo(tr)

@@ -21,7 +21,8 @@ Margins
     plans again with half of them, then without margins (the paper's planner), and keeps the
     first that holds (:meth:`Margins.fallbacks`): a task feasible only without margins still
     plans, and when none holds the reason is the paper planner's. The result records the
-    margins that held.
+    margins that held. Under a time limit the half level gets at most half of the time left,
+    and when it runs out the paper's level still runs with the rest.
 """
 
 from __future__ import annotations
@@ -158,15 +159,17 @@ def plan_robot_contacts(
     if time_limit_s is None:
         time_limit_s = scenario.planner.time_limit_s
     first = scenario.planner.margin if margins is None else margins
+    levels = first.fallbacks()
     best: RobotContactResult | None = None
     runs: list[RobotContactResult] = []
-    for m in first.fallbacks():
+    for i, m in enumerate(levels):
         left = time_limit_s - (time.perf_counter() - t0)
+        middle = 0 < i < len(levels) - 1
         rc = plan_at_margins(scenario, poses, motions, n_c=surface_discretization,
-                      finger_radius=finger_radius, solver=solver, time_limit_s=left,
-                      margins=m)  # fmt: skip
+                      finger_radius=finger_radius, solver=solver,
+                      time_limit_s=left / 2 if middle else left, margins=m)  # fmt: skip
         runs.append(rc)
-        if rc.status is RobotContactStatus.TIMEOUT:
+        if rc.status is RobotContactStatus.TIMEOUT and not middle:
             best = best if best else rc
             break
         best = rc  # the first level that holds; if none does, the last's (no margins) reason
@@ -379,7 +382,7 @@ def verified_path(
     path that fails has its edges (every arrangement of its finger set along that motion)
     removed from ``G`` and the search runs again; after a motion's second failure the next
     best-ranked of its transfers are tested too, in doubling batches
-    (:func:`~hierplan.planners.robot_contact.feasibility.more_to_test`), and those that fail
+    (:func:`~hierplan.planners.robot_contact.build.more_to_test`), and those that fail
     removed with it. ``None`` when no path is left."""
     of = None if ctx.margins.is_none else _step_cost_of(ctx, pds, transfers)
     if of is None:

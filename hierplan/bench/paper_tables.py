@@ -328,6 +328,7 @@ def _finish(cfg: BenchConfig, rep: Report, t_start: float, cal: Calibration) -> 
     whole = time.perf_counter() - t_start
     drift = drift_line(cal, measure())
     if cfg.tables is not None:
+        rep.log(drift)  # the full run's goes through rep.text below
         return _finish_alone(cfg, rep, whole, cal, drift)
     rep.owner = None
     rep.text(f"Whole benchmark: {whole:.0f} s. {drift}")

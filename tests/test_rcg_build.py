@@ -21,6 +21,7 @@ from hierplan.planners.robot_contact.build import (
     ranked_transfers,
     unstable_end_reason,
 )
+from hierplan.planners.robot_contact.feasibility import samples_feasible
 from hierplan.planners.robot_contact.search import plan_at_margins, verified_path
 from hierplan.programs.force_feasibility import ForceFeasibilitySolver
 from hierplan.scenario import Margins, Scenario
@@ -171,3 +172,33 @@ def test_a_half_level_out_of_time_still_lets_the_papers_level_run(tumble, monkey
                             time_limit_s=60.0)  # fmt: skip
     assert r and r.margins == Margins.none() and r.levels_tried == 3
     assert budgets[0.15] <= budgets[0.3] / 2 + 1e-9 < budgets[0.0]
+
+
+def _solved_at_samples(ctx, tr, fs) -> bool:  # noqa: ANN001
+    """Every sample of ``tr`` solved for ``fs``, no bound asked (the answer to check against)."""
+    for X, env in tr.samples:
+        fingers = ctx.fingers_at(X, fs)
+        if tr.prehensile:
+            sol = ctx.solver.stabilize(fingers, ctx.mass, ctx.gravity, X[:2], ctx.max_force)
+        else:
+            sol = ctx.solver.move(env + fingers, ctx.mass, ctx.gravity, X[:2], ctx.max_force,
+                                  tr.motion.direction, ctx.k_min)  # fmt: skip
+        if not sol.feasible:
+            return False
+    return True
+
+
+@pytest.mark.parametrize("which", ["tumble", "shelf"])
+def test_the_sample_bounds_refute_only_sets_the_solver_refuses(which, request):
+    sc = request.getfixturevalue(which)
+    poses, motions = tumble_path(sc, 6) if which == "tumble" else _shelf_slide_off(sc)
+    ctx, _, _, transfers = built_graph(sc, poses, motions, 12, MARGINS)
+    checked = refuted = 0
+    for tr in transfers:
+        for fs in ranked_transfers(tr, tr.index, None):
+            before = ctx.refuted
+            answer = samples_feasible(ctx, tr, fs)
+            refuted += ctx.refuted - before
+            assert answer == _solved_at_samples(ctx, tr, fs), (tr.index, fs)
+            checked += 1
+    assert checked > 10 and (which == "tumble" or refuted > 0)

@@ -419,6 +419,7 @@ class Transfer:
     memo: dict[FingerSet, bool] | None = None
     sampler: Callable[[], list[tuple[np.ndarray, list[ForceContact]]]] | None = None
     _samples: list[tuple[np.ndarray, list[ForceContact]]] | None = None
+    _sample_bounds: list[Bound | None] | None = None
 
     @property
     def samples(self) -> list[tuple[np.ndarray, list[ForceContact]]]:
@@ -568,7 +569,11 @@ def samples_feasible(ctx: Context, tr: Transfer, fs: FingerSet) -> bool:
     known = memo.get(fs)
     if known is None:
         known = True
-        for X, env in tr.samples:
+        for k, (X, env) in enumerate(tr.samples):
+            if _sample_bound(ctx, tr, k).refutes(fs):
+                ctx.refuted += 1
+                known = False
+                break
             if not ctx.count(_solve_at(ctx, tr, X, env, ctx.fingers_at(X, fs))):
                 known = False
                 break
@@ -576,3 +581,27 @@ def samples_feasible(ctx: Context, tr: Transfer, fs: FingerSet) -> bool:
     else:
         ctx.reused += 1
     return known
+
+
+@dataclass(frozen=True)
+class _At:
+    """What :meth:`Context.bound` reads of a pose: the pose and every contact point there."""
+
+    X: np.ndarray
+    p_W: np.ndarray
+    n_in_W: np.ndarray
+
+
+def _sample_bound(ctx: Context, tr: Transfer, k: int) -> Bound:
+    """The bound of :class:`Bound` at sample ``k`` of ``tr`` (the start's, at the sampled pose
+    with its environment contacts), made when first asked for: it refutes a finger set there
+    without a solve, as at the start."""
+    if tr._sample_bounds is None:
+        tr._sample_bounds = [None] * len(tr.samples)
+    b = tr._sample_bounds[k]
+    if b is None:
+        X, env = tr.samples[k]
+        at = _At(X, transform_points(X, ctx._p_O), -rotate_vectors(X[2], ctx._n_O))
+        direction = None if tr.prehensile else tr.motion.direction
+        b = tr._sample_bounds[k] = ctx.bound(at, env, direction)  # type: ignore[arg-type]
+    return b

@@ -55,6 +55,7 @@ import math
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -583,25 +584,17 @@ def samples_feasible(ctx: Context, tr: Transfer, fs: FingerSet) -> bool:
     return known
 
 
-@dataclass(frozen=True)
-class _At:
-    """What :meth:`Context.bound` reads of a pose: the pose and every contact point there."""
-
-    X: np.ndarray
-    p_W: np.ndarray
-    n_in_W: np.ndarray
-
-
 def _sample_bound(ctx: Context, tr: Transfer, k: int) -> Bound:
-    """The bound of :class:`Bound` at sample ``k`` of ``tr`` (the start's, at the sampled pose
-    with its environment contacts), made when first asked for: it refutes a finger set there
-    without a solve, as at the start."""
+    """The start's :class:`Bound` made at sample ``k`` of ``tr`` (its pose and environment
+    contacts) when first asked for: it refutes finger sets there without a solve."""
     if tr._sample_bounds is None:
         tr._sample_bounds = [None] * len(tr.samples)
     b = tr._sample_bounds[k]
     if b is None:
         X, env = tr.samples[k]
-        at = _At(X, transform_points(X, ctx._p_O), -rotate_vectors(X[2], ctx._n_O))
+        at = SimpleNamespace(  # what Context.bound reads of a pose
+            X=X, p_W=transform_points(X, ctx._p_O), n_in_W=-rotate_vectors(X[2], ctx._n_O)
+        )
         direction = None if tr.prehensile else tr.motion.direction
         b = tr._sample_bounds[k] = ctx.bound(at, env, direction)  # type: ignore[arg-type]
     return b

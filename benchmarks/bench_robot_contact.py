@@ -19,18 +19,15 @@ Run ``python benchmarks/bench_robot_contact.py [--repeat 3] [--discretizations 1
 from __future__ import annotations
 
 import argparse
-import math
 import platform
 import statistics
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from hierplan.bench.paths import PathNode, tumble_pivot_path
 from hierplan.contact_detection import detect_contact_state
-from hierplan.contacts import ContactState
-from hierplan.geometry import transform_points
-from hierplan.motion import Motion, rotation_about, translation
+from hierplan.motion import Motion, translation
 from hierplan.planners.robot_contact import plan_robot_contacts
 from hierplan.problem import load_scenario
 from hierplan.programs.force_feasibility import ForceFeasibilitySolver
@@ -45,23 +42,8 @@ PAPER = {
 }
 
 
-@dataclass(frozen=True)
-class PoseNode:
-    pose: np.ndarray
-    state: ContactState
-
-
-def tumble_path(sc: Scenario, steps: int = 14) -> tuple[list[PoseNode], list[Motion]]:
-    v1 = transform_points(sc.X_WO_start, sc.object.polygon.vertices[1])
-    d = sc.obstacle("block").polygon.vertices[3] - v1
-    total = math.atan2(d[1], d[0]) - math.pi / 2
-    poses = [PoseNode(sc.X_WO_start, detect_contact_state(sc, sc.X_WO_start))]
-    motions = []
-    for _ in range(steps):
-        m = rotation_about(poses[-1].pose, v1, total / steps)
-        motions.append(m)
-        poses.append(PoseNode(m.X_end, detect_contact_state(sc, m.X_end)))
-    return poses, motions
+PoseNode = PathNode
+tumble_path = tumble_pivot_path
 
 
 def shelf_path(sc: Scenario) -> tuple[list[PoseNode], list[Motion]]:

@@ -3,15 +3,8 @@ the robot-contact tests."""
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-
-import numpy as np
-
-from hierplan.contact_detection import detect_contact_state
-from hierplan.contacts import ContactState
-from hierplan.geometry import transform_points
-from hierplan.motion import Motion, rotation_about
+from hierplan.bench.paths import PathNode, tumble_pivot_path
+from hierplan.motion import Motion
 from hierplan.planners.robot_contact import (
     FINGER_RADIUS,
     Budget,
@@ -25,28 +18,12 @@ from hierplan.planners.robot_contact import (
 from hierplan.programs.force_feasibility import ForceFeasibilitySolver
 from hierplan.scenario import Margins, Scenario
 
-
-@dataclass(frozen=True)
-class PN:
-    """A pose-path node as the object-pose stage hands it over."""
-
-    pose: np.ndarray
-    state: ContactState
+PN = PathNode
+"""A pose-path node (pose, contact state)."""
 
 
-def tumble_path(sc: Scenario, steps: int = 14) -> tuple[list[PN], list[Motion]]:
-    """Rotate about the bottom-right corner v1 until edge e1 meets the block's corner."""
-    v1 = transform_points(sc.X_WO_start, sc.object.polygon.vertices[1])
-    corner = sc.obstacle("block").polygon.vertices[3]
-    d = corner - v1
-    total = math.atan2(d[1], d[0]) - math.pi / 2  # e1 turns from vertical onto the corner
-    poses = [PN(sc.X_WO_start, detect_contact_state(sc, sc.X_WO_start))]
-    motions = []
-    for _ in range(steps):
-        m = rotation_about(poses[-1].pose, v1, total / steps)
-        motions.append(m)
-        poses.append(PN(m.X_end, detect_contact_state(sc, m.X_end)))
-    return poses, motions
+tumble_path = tumble_pivot_path
+"""Rotate about the bottom-right corner v1 until edge e1 meets the block's corner."""
 
 
 def built_graph(

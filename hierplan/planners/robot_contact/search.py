@@ -42,6 +42,7 @@ from hierplan.heap import with_frozen_heap
 from hierplan.motion import Motion
 from hierplan.planners.robot_contact.accessibility import FINGER_RADIUS
 from hierplan.planners.robot_contact.build import (
+    EdgeCostOf,
     build_arrangement_graph,
     failing_at_samples,
     more_to_test,
@@ -279,7 +280,7 @@ def plan_at_margins(
         if isinstance(G, FingerSetGraph):
             path = verified_set_path(ctx, G)
         else:
-            path = verified_path(ctx, G, start, goal, pds, transfers)
+            path = verified_path(ctx, G, start, goal, pds, transfers, of)
     except BudgetExpiredError:
         return finish(
             RobotContactStatus.TIMEOUT,
@@ -375,6 +376,7 @@ def verified_path(
     goal: Node,
     pds: Sequence[PoseData],
     transfers: Sequence[Transfer],
+    of: EdgeCostOf | None = None,
 ) -> list[Node] | None:
     """:func:`fewest_steps_path` (ranked with :func:`step_cost` unless the context has no
     margins: the paper's ranking) whose transfers also pass at their sampled poses
@@ -383,8 +385,10 @@ def verified_path(
     removed from ``G`` and the search runs again; after a motion's second failure the next
     best-ranked of its transfers are tested too, in doubling batches
     (:func:`~hierplan.planners.robot_contact.build.more_to_test`), and those that fail
-    removed with it. ``None`` when no path is left."""
-    of = None if ctx.margins.is_none else _step_cost_of(ctx, pds, transfers)
+    removed with it. ``None`` when no path is left. ``of``: the robustness costs to read
+    (:func:`step_cost`'s, memoised; the build's, so its rankings are not computed again)."""
+    if of is None and not ctx.margins.is_none:
+        of = _step_cost_of(ctx, pds, transfers)
     if of is None:
         cost = None
     else:

@@ -14,7 +14,9 @@ every test is the robot-contact stage's own: its robot contact points, accessibi
 classification of finger sets (with the same inference from subsets and the same refutation
 bounds), its transfer tests (eq. 3, prehensile grasps, contact modes from the OPG's motions),
 its force solver, its margins (``planner.margin``, and none when they admit no path) and its
-search criterion (fewest steps, then the most robust, then fewest finger contacts). Those are
+search criterion (fewest steps, then the most robust, then fewest finger contacts; on a graph
+this large the search runs on the edges of the fewest-steps paths, and the forces that only
+rank an inferred transfer are solved when it weighs them: the same path). Those are
 internal functions of :mod:`hierplan.planners.robot_contact` and
 :mod:`hierplan.planners.object_pose`, used here on purpose; the tests of this module exercise
 them. Once a path is found, its pose sequence is turned into a pose path with motions (the
@@ -110,6 +112,7 @@ def build_combined_graph(
     solver: ForceFeasibilitySolver | None = None,
     time_limit_s: float | None = None,
     margins: Margins | None = None,
+    defer_ranking: bool = True,
 ) -> CombinedGraph:
     """Builds the combined graph over every pose and motion of ``op``'s OPG and searches it.
 
@@ -120,6 +123,9 @@ def build_combined_graph(
         solver: the force solver (a new one by default).
         time_limit_s: budget of construction and search.
         margins: the margins of the force programs (default: ``scenario.planner.margin``).
+        defer_ranking: solve the forces that only rank a transfer set inferred feasible when
+            the search weighs its edge (:class:`~hierplan.planners.robot_contact.Context`);
+            the same path, fewer programs.
     """
     from hierplan.planners import object_pose as opm
     from hierplan.planners import robot_contact as rcm
@@ -132,6 +138,7 @@ def build_combined_graph(
     points = rcm.robot_contact_points(scenario.object.polygon, n_c)
     limit = scenario.planner.time_limit_s if time_limit_s is None else time_limit_s
     ctx = rcm.Context(scenario, points, rcm.FINGER_RADIUS, solver, rcm.Budget(limit), margins)
+    ctx.defer_ranking = defer_ranking  # the search weighs its fewest-steps paths' edges only
     n = scenario.robot.fingers
     G = rcm.RobotContactGraph(n)
     opg = op.graph

@@ -73,6 +73,11 @@ from hierplan.planners.robot_contact.bounds import (
 )
 from hierplan.planners.robot_contact.closure import is_force_closure
 from hierplan.planners.robot_contact.discretization import FingerSet, RobotContactPoint
+from hierplan.planners.robot_contact.margins import (
+    DeferredSolution,
+    margin_shortfall,
+    solution_margins,
+)
 from hierplan.programs.force_feasibility import (
     K_MIN_FRACTION,
     ForceContact,
@@ -123,7 +128,13 @@ class BudgetExpiredError(Exception):
 
 
 class Context:
-    """The scenario data, the solver and the counters shared by the planner's passes."""
+    """The scenario data, the solver and the counters shared by the planner's passes.
+
+    ``defer_ranking`` (default off): the forces of a transfer set inferred feasible whose
+    subsets' forces are all marginal, solved only to rank it, are a
+    :class:`~hierplan.planners.robot_contact.margins.DeferredSolution`, solved when the search
+    reads its margins (the combined baseline's search reads few of them).
+    """
 
     def __init__(
         self,
@@ -162,6 +173,7 @@ class Context:
         self._transfer_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self._sample_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self.reused = 0
+        self.defer_ranking = False
 
     def stable_memo(self, pd: PoseData) -> dict[FingerSet, bool]:
         """The stabilisability answers shared by every pose with the same :func:`force_key`."""
@@ -299,70 +311,10 @@ class Context:
         return self._fc[fs]
 
 
-def solution_margins(
-    ctx: Context, sol: ForceSolution, f_C: np.ndarray | None = None
-) -> tuple[float | None, float | None]:
-    """The friction and force margins a feasible solution keeps, against the nominal data.
-
-    Friction: ``1 - max |f_t| / (mu f_n)`` over the sticking contacts that carry force (``mu``
-    the scenario's: the finger friction, the obstacle's); force: ``1 - max |f| / max_force``
-    over the fingers. ``None`` where no contact counts (no loaded sticking contact, no finger).
-    The forces are ``f_C`` when given (e.g. a plan step's :attr:`ForceSolution.f_C`), else the
-    solution's own :attr:`ForceSolution.solver_f_C` (no second solve; equal within the solver's
-    tolerances; memoised per solution).
-    """
-    if f_C is None:
-        known = ctx.margins_memo.get(id(sol))
-        if known is not None and known[0] is sol:
-            return known[1]
-        out = _margins(ctx, sol, sol.solver_f_C)
-        ctx.margins_memo[id(sol)] = (sol, out)
-        return out
-    return _margins(ctx, sol, f_C)
-
-
-def _margins(
-    ctx: Context, sol: ForceSolution, f_C: np.ndarray
-) -> tuple[float | None, float | None]:
-    scale = 1e-9 * max(1.0, ctx.mass * ctx.gravity)
-    fric: float | None = None
-    force: float | None = None
-    for c, (fn, ft) in zip(sol.contacts, f_C, strict=True):
-        finger = c.kind == "finger"
-        if finger:
-            u = math.hypot(fn, ft) / ctx.max_force_nominal
-            force = 1.0 - u if force is None else min(force, 1.0 - u)
-        if c.mode != "sticking" or fn <= scale:
-            continue
-        mu = ctx.mu_finger_nominal if finger else ctx.scenario.friction[c.name.rsplit(":", 1)[0]]
-        if mu <= 0.0:
-            continue
-        m = 1.0 - abs(ft) / (mu * fn)
-        fric = m if fric is None else min(fric, m)
-    return fric, force
-
-
-ROBUST_ENOUGH = 0.5
-"""A step whose friction and force margins are both at least this is robust enough: the search
-prefers it to a less robust one, and ranks robust-enough steps by their finger count alone."""
-
-
-def margin_shortfall(margins: tuple[float | None, float | None] | None) -> float:
-    """How far a step's friction and force margins fall short of :data:`ROBUST_ENOUGH`, in
-    ``[0, 1]`` (``None``, an unknown solution: 1; a margin that does not apply counts as 1).
-
-    >>> margin_shortfall((0.6, 0.9)), margin_shortfall((0.25, None)), margin_shortfall(None)
-    (0.0, 0.5, 1.0)
-    """
-    if margins is None:
-        return 1.0
-    m = min(1.0 if x is None else x for x in margins)
-    return min(1.0, max(0.0, 1.0 - m / ROBUST_ENOUGH))
-
-
 def _marginal(ctx: Context, tr: Transfer, subs: list[FingerSet]) -> bool:
     """Whether every feasible subset among ``subs`` with forces known keeps less margin than
-    :data:`ROBUST_ENOUGH` (and at least one has forces known)."""
+    :data:`~hierplan.planners.robot_contact.margins.ROBUST_ENOUGH` (and at least one has forces
+    known)."""
     known = [tr.solutions[s] for s in subs if s in tr.solutions and tr.solutions[s].feasible]
     return bool(known) and all(margin_shortfall(solution_margins(ctx, x)) > 0.0 for x in known)
 
@@ -535,9 +487,16 @@ def transfer_feasible(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -
     if any(tr.feasible.get(sub, False) for sub in subs):
         ctx.inferred += 1
         tr.feasible[fs] = tr.memo[fs] = True
-        if not ctx.margins.is_none and _marginal(ctx, tr, subs):
-            # more fingers may add margin where the subsets' forces are marginal: their own
-            # forces at the start (feasibility is known), for the search's ranking
+        if ctx.margins.is_none:
+            return True
+        # more fingers may add margin where the subsets' forces are marginal: their own
+        # forces at the start (feasibility is known), for the search's ranking
+        if ctx.defer_ranking:
+            tr.solutions[fs] = tr.memo[("sol", fs)] = DeferredSolution(  # type: ignore[index]
+                lambda: _ranking_solve(ctx, tr, pd, fs, subs)
+            )
+            return True
+        if _marginal(ctx, tr, subs):
             sol = transfer_solve(ctx, tr, pd, fs)
             if ctx.count(sol):
                 tr.solutions[fs] = tr.memo[("sol", fs)] = sol  # type: ignore[index]
@@ -555,6 +514,18 @@ def transfer_feasible(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -
     tr.solutions[fs] = tr.memo[("sol", fs)] = sol  # type: ignore[index]
     tr.feasible[fs] = tr.memo[fs] = ctx.count(sol)
     return tr.feasible[fs]
+
+
+def _ranking_solve(
+    ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet, subs: list[FingerSet]
+) -> ForceSolution | None:
+    """The forces :func:`transfer_feasible` solves for the ranking of the inferred set ``fs``
+    (``None`` when its subsets' forces are not marginal: it would not solve them)."""
+    if not _marginal(ctx, tr, subs):
+        return None
+    sol = transfer_solve(ctx, tr, pd, fs)
+    ctx.count(sol)
+    return sol
 
 
 def samples_feasible(ctx: Context, tr: Transfer, fs: FingerSet) -> bool:

@@ -22,10 +22,12 @@ Storage
     returns on :meth:`RobotContactGraph.to_networkx`, which builds the labelled
     ``networkx.DiGraph`` (nodes, edges, their order and attributes) when one is wanted. Edges
     removed after construction (:meth:`RobotContactGraph.remove_edges_from`) leave both.
-    :meth:`RobotContactGraph.weigh` keeps each edge's search weight on the edge once computed,
-    for the searches that follow (:meth:`RobotContactGraph.weighted_path`, the same path). The stage
-    uses this graph for two fingers; from three on, the finger-set graph of
-    :mod:`~hierplan.planners.robot_contact.sets`.
+    :meth:`RobotContactGraph.weigh` keeps each edge's search weight once computed, for the
+    searches that follow (:meth:`RobotContactGraph.weighted_path`, the same path). A large
+    graph is searched on the edges of its fewest-steps paths only
+    (:mod:`~hierplan.planners.robot_contact.fewest_steps`: the same path, and only those
+    edges' weights computed). The stage uses this graph for two fingers; from three on, the
+    finger-set graph of :mod:`~hierplan.planners.robot_contact.sets`.
 """
 
 from __future__ import annotations
@@ -40,12 +42,19 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from hierplan.planners.robot_contact import fewest_steps
 from hierplan.planners.robot_contact.discretization import Fingers, FingerSet, Node
 from hierplan.planners.robot_contact.feasibility import (
     Context,
     PoseData,
     Transfer,
     transfer_feasible,
+)
+from hierplan.planners.robot_contact.transits import (
+    VECTOR_BLOCKS,
+    transit_ids_2,
+    transit_ids_2_array,
+    transit_pairs,
 )
 
 
@@ -56,159 +65,6 @@ def arrangements(fs: FingerSet, n: int) -> Iterable[Fingers]:
         for slot, p in zip(slots, fs, strict=True):
             c[slot] = p
         yield tuple(c)
-
-
-def _transit_pairs(
-    nodes: Iterable[Fingers], present: set[Fingers]
-) -> list[tuple[Fingers, Fingers]]:
-    """Every directed transit ``(c, d)`` among ``present``, each exactly once.
-
-    A transit's union ``u`` (``c_i`` where set, else ``d_i``) is itself a node, and ``c, d`` are
-    obtained from ``u`` by giving each of its fingers to both ends, to ``c`` only or to ``d``
-    only; so enumerating ``3^k - 1`` splits of every node ``u`` with ``k`` fingers yields every
-    transit once, with no shared point by construction.
-    """
-    if _all_len(present, 2):
-        return _transit_pairs_2(nodes, present)
-    out = []
-    splits: dict[int, list[tuple[int, ...]]] = {}
-    for u in nodes:
-        filled = [i for i, x in enumerate(u) if x is not None]
-        k = len(filled)
-        if k not in splits:
-            splits[k] = [p for p in itertools.product((0, 1, 2), repeat=k) if any(p)]
-        for pat in splits[k]:
-            c, d = list(u), list(u)
-            for slot, x in zip(filled, pat, strict=True):
-                if x == 1:
-                    d[slot] = None
-                elif x == 2:
-                    c[slot] = None
-            tc, td = tuple(c), tuple(d)
-            if tc in present and td in present:
-                out.append((tc, td))
-    return out
-
-
-def _all_len(present: set[Fingers], n: int) -> bool:
-    return bool(present) and len(next(iter(present))) == n
-
-
-def _transit_pairs_2(
-    nodes: Iterable[Fingers], present: set[Fingers]
-) -> list[tuple[Fingers, Fingers]]:
-    """:func:`_transit_pairs` for two fingers, unrolled (same pairs, same rule)."""
-    out = []
-    none = (None, None)
-    has_none = none in present
-    for u in nodes:
-        a, b = u
-        if a is None and b is None:
-            continue
-        if a is None or b is None:
-            if has_none:
-                out += ((u, none), (none, u))
-            continue
-        ua, ub = (a, None), (None, b)
-        ha, hb = ua in present, ub in present
-        if ha:
-            out += ((u, ua), (ua, u))
-        if hb:
-            out += ((u, ub), (ub, u))
-        if ha and hb:
-            out += ((ua, ub), (ub, ua))
-        if has_none:
-            out += ((u, none), (none, u))
-    return out
-
-
-def _transit_ids_2(blocks: dict[FingerSet, int]) -> list[int]:
-    """:func:`_transit_pairs_2` on node numbers: the pairs, flattened ``[c0, d0, c1, d1, ..]``.
-
-    ``blocks`` maps each stabilisable finger set of a pose, in node order, to the number of
-    its first arrangement: ``(a, None), (None, a)`` for ``(a,)``, ``(a, b), (b, a)`` for
-    ``(a, b)``, so the sub-states of ``(a, b)`` are ``(a, None) = blocks[(a,)]`` and
-    ``(None, b) = blocks[(b,)] + 1``.
-    """
-    out: list[int] = []
-    none = blocks.get(())
-    has_none = none is not None
-    get = blocks.get
-    for fs, s in blocks.items():
-        k = len(fs)
-        if k == 0:
-            continue
-        if k == 1:
-            if has_none:
-                out += (s, none, none, s, s + 1, none, none, s + 1)
-            continue
-        sa, sb = get((fs[0],)), get((fs[1],))
-        # (a, b) at s: (a, None) = sa, (None, b) = sb + 1; (b, a) at s + 1: sb and sa + 1.
-        for u, ua, ub in (
-            (s, sa, None if sb is None else sb + 1),
-            (s + 1, sb, None if sa is None else sa + 1),
-        ):
-            if ua is not None:
-                out += (u, ua, ua, u)
-            if ub is not None:
-                out += (u, ub, ub, u)
-            if ua is not None and ub is not None:
-                out += (ua, ub, ub, ua)
-            if has_none:
-                out += (u, none, none, u)
-    return out
-
-
-_VECTOR_BLOCKS = 200
-"""Finger sets of a pose above which its transits are listed with numpy (same pairs)."""
-
-
-def _transit_ids_2_array(blocks: dict[FingerSet, int]) -> np.ndarray:
-    """:func:`_transit_ids_2` with numpy: the same pairs in the same order.
-
-    Every block contributes a row of 32 slots, groups of four (two directed pairs) in the order
-    the loop emits them, each group kept or dropped as the loop would; the kept groups, read
-    row by row, are the loop's output.
-    """
-    if not blocks:
-        return np.zeros(0, dtype=np.int64)
-    sets = list(blocks)
-    start = np.fromiter(blocks.values(), dtype=np.int64, count=len(sets))
-    size = np.fromiter((len(fs) for fs in sets), dtype=np.int64, count=len(sets))
-    top = max((p for fs in sets for p in fs), default=-1)
-    single = np.full(top + 2, -1, dtype=np.int64)  # point -> first node of its 1-set
-    for fs, s in blocks.items():
-        if len(fs) == 1:
-            single[fs[0]] = s
-    none = blocks.get(())
-    nn = -1 if none is None else none
-    rows = np.full((len(sets), 8, 4), -1, dtype=np.int64)
-    keep = np.zeros((len(sets), 8), dtype=bool)
-    one = size == 1
-    if none is not None:
-        s1 = start[one]
-        rows[one, 0] = np.stack([s1, np.full_like(s1, nn), np.full_like(s1, nn), s1], axis=1)
-        rows[one, 1] = np.stack([s1 + 1, np.full_like(s1, nn), np.full_like(s1, nn), s1 + 1], 1)
-        keep[one, :2] = True
-    two = np.flatnonzero(size == 2)
-    if len(two):
-        a = np.array([sets[i][0] for i in two], dtype=np.int64)
-        b = np.array([sets[i][1] for i in two], dtype=np.int64)
-        sa, sb = single[a], single[b]
-        s2 = start[two]
-        for half, (u, ua, ub) in enumerate(
-            ((s2, sa, np.where(sb >= 0, sb + 1, -1)), (s2 + 1, sb, np.where(sa >= 0, sa + 1, -1)))
-        ):
-            g = 4 * half
-            rows[two, g] = np.stack([u, ua, ua, u], axis=1)
-            rows[two, g + 1] = np.stack([u, ub, ub, u], axis=1)
-            rows[two, g + 2] = np.stack([ua, ub, ub, ua], axis=1)
-            rows[two, g + 3] = np.stack([u, np.full_like(u, nn), np.full_like(u, nn), u], axis=1)
-            keep[two, g] = ua >= 0
-            keep[two, g + 1] = ub >= 0
-            keep[two, g + 2] = (ua >= 0) & (ub >= 0)
-            keep[two, g + 3] = none is not None
-    return rows[keep].reshape(-1)
 
 
 class RobotContactGraph:
@@ -240,8 +96,9 @@ class RobotContactGraph:
         self._dst = array("q")
         self._ops: list[tuple] = []  # what to_networkx replays, in order
         self._digraph: nx.DiGraph | None = None
-        self._removed: set[tuple[int, int]] = set()  # node-number pairs
-        self._removed_count = 0  # edges among the arrays' that those pairs remove
+        self._subgraph: nx.DiGraph | None = None  # the last search's (min_step_edges)
+        self._dead = np.zeros(0, dtype=bool)  # removed edges, by position (grown as needed)
+        self._removed_count = 0
         self._perms: dict[int, int] = {}
         self._weight: Callable[[int, int, dict[str, Any]], float] | None = None
 
@@ -271,24 +128,24 @@ class RobotContactGraph:
         self._pose_index.append(j)
         self._pose_start.append(first)
         e0 = len(self._src)
-        if self.fingers == 2 and len(blocks) > _VECTOR_BLOCKS:
-            flat = _transit_ids_2_array(blocks)
+        if self.fingers == 2 and len(blocks) > VECTOR_BLOCKS:
+            flat = transit_ids_2_array(blocks)
             self._src.frombytes(flat[0::2].tobytes())
             self._dst.frombytes(flat[1::2].tobytes())
         elif self.fingers == 2:
-            pairs = _transit_ids_2(blocks)
+            pairs = transit_ids_2(blocks)
             self._src.extend(pairs[0::2])
             self._dst.extend(pairs[1::2])
         elif blocks:
             labels = [c for fs in blocks for c in arrangements(fs, self.fingers)]
             ids = {c: first + i for i, c in enumerate(labels)}
-            pairs = _transit_pairs(labels, set(labels))
+            pairs = transit_pairs(labels, set(labels))
             self._src.extend([ids[c] for c, _ in pairs])
             self._dst.extend([ids[d] for _, d in pairs])
         e1 = len(self._src)
         self.transit_edges += (e1 - e0) // 2
         self._ops.append(("pose", j, first, k, e0, e1))
-        self._digraph = None
+        self._digraph = self._subgraph = None
 
     def add_transfers(self, ctx: Context, tr: Transfer, a: PoseData, b: PoseData) -> None:
         """Adds the transfer edges of ``tr`` from pose ``a`` to pose ``b``: one per arrangement
@@ -316,7 +173,7 @@ class RobotContactGraph:
         e1 = len(self._src)
         self.transfer_edges += e1 - e0
         self._ops.append(("transfer", tr.index, e0, e1))
-        self._digraph = None
+        self._digraph = self._subgraph = None
 
     # ----------------------------------------------------------------------------- reading
 
@@ -396,10 +253,23 @@ class RobotContactGraph:
     def _edges(self, e0: int, e1: int) -> Iterator[tuple[int, int]]:
         """The edges ``e0 .. e1 - 1`` as node-number pairs, without the removed ones."""
         pairs = zip(self._src[e0:e1], self._dst[e0:e1], strict=True)
-        if not self._removed:
+        if not self._removed_count:
             return pairs
-        removed = self._removed
-        return (e for e in pairs if e not in removed)
+        dead = self._dead_mask()[e0:e1].tolist()
+        return (e for e, gone in zip(pairs, dead, strict=True) if not gone)
+
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The edge arrays (removed edges included) as numpy views."""
+        if not len(self._src):
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        return np.frombuffer(self._src, dtype=np.int64), np.frombuffer(self._dst, dtype=np.int64)
+
+    def _dead_mask(self) -> np.ndarray:
+        """The removed edges by position, as long as the edge arrays."""
+        m = len(self._src)
+        if len(self._dead) < m:
+            self._dead = np.concatenate([self._dead, np.zeros(m - len(self._dead), dtype=bool)])
+        return self._dead
 
     def digraph(self) -> nx.DiGraph:
         """The graph on node numbers as a ``networkx.DiGraph`` (edge attributes as
@@ -426,23 +296,30 @@ class RobotContactGraph:
         a, b = self.node_id(u), self.node_id(v)
         if a is None or b is None:
             raise KeyError(f"the edge {u}-{v} is not in the graph")
+        H = self._subgraph  # the last search's edges hold its path's
+        if H is not None and H.has_edge(a, b):
+            return H.edges[a, b]
         return self.digraph().edges[a, b]
 
     def remove_edges_from(self, edges: Iterable[tuple[Node, Node]]) -> None:
         """Removes the edges ``(u, v)`` given (those that are not edges are ignored), as
         ``networkx.DiGraph.remove_edges_from`` does."""
-        src = np.frombuffer(self._src, dtype=np.int64) if len(self._src) else np.zeros(0, int)
-        dst = np.frombuffer(self._dst, dtype=np.int64) if len(self._dst) else np.zeros(0, int)
-        for u, v in edges:
-            a, b = self.node_id(u), self.node_id(v)
-            if a is None or b is None or (a, b) in self._removed:
-                continue
-            found = int(np.count_nonzero((src == a) & (dst == b)))
-            if found:
-                self._removed.add((a, b))
-                self._removed_count += found
-                if self._digraph is not None:
-                    self._digraph.remove_edge(a, b)
+        ids = [(self.node_id(u), self.node_id(v)) for u, v in edges]
+        n = max(self._n, 1)
+        want = [a * n + b for a, b in ids if a is not None and b is not None]
+        if not want:
+            return
+        src, dst = self._arrays()
+        dead = self._dead_mask()
+        hit = np.isin(src * n + dst, np.array(want, dtype=np.int64)) & ~dead
+        if not hit.any():
+            return
+        dead |= hit
+        self._removed_count += int(np.count_nonzero(hit))
+        self._subgraph = None
+        if self._digraph is not None:
+            for a, b in set(zip(src[hit].tolist(), dst[hit].tolist(), strict=True)):
+                self._digraph.remove_edge(a, b)
 
     def descendants(self, source: Node) -> set[Node]:
         """Every node reachable from ``source`` (``source`` excluded), as networkx's."""
@@ -482,9 +359,9 @@ class RobotContactGraph:
 
         ``edge_cost`` takes the edge's node numbers and its attributes (:meth:`pose_and_set`
         reads a number). This is ``fewest_steps_path`` of
-        :mod:`~hierplan.planners.robot_contact.search` on :meth:`to_networkx`, run on
-        :meth:`digraph`: ``networkx.dijkstra_path`` with the same float weights, the same
-        successor order and so the same path, ties included.
+        :mod:`~hierplan.planners.robot_contact.search` on :meth:`to_networkx`:
+        ``networkx.dijkstra_path`` with the same float weights, the same successor order and
+        so the same path, ties included (:meth:`_search`).
         """
         s, t = self.node_id(source), self.node_id(target)
         if s is None or t is None:
@@ -507,11 +384,8 @@ class RobotContactGraph:
             def weight(u: int, v: int, d: dict[str, Any]) -> float:
                 return big + k * edge_cost(u, v, d) + cost[v]
 
-        try:
-            path = nx.dijkstra_path(self.digraph(), s, t, weight=weight)
-        except nx.NetworkXNoPath:
-            return None
-        return [self.label(v) for v in path]
+        path = self._search(s, t, weight)
+        return None if path is None else [self.label(v) for v in path]
 
     def weigh(
         self,
@@ -520,24 +394,24 @@ class RobotContactGraph:
     ) -> None:
         """Sets the weights of :meth:`weighted_path`: those :meth:`fewest_steps_path` gives
         every edge (finger counts as node costs), each computed when a search first relaxes
-        the edge and kept on it (attribute ``weight``), so the searches that follow read it."""
+        the edge and kept, so the searches that follow read it (edges removed in between
+        leave the others' as they are)."""
         cost = self.finger_counts().tolist()
         n = max(cost, default=0.0)
         w_e = (n + 1.0) * edge_cost_max if edge_cost is not None else 0.0
         big = 1.0 + len(cost) * (n + w_e)
         k = n + 1.0
+        known: dict[tuple[int, int], float] = {}
 
         def weight(u: int, v: int, d: dict[str, Any]) -> float:
-            w = d.get("weight")
+            w = known.get((u, v))
             if w is None:
                 if edge_cost is None:
-                    w = d["weight"] = big + cost[v]
+                    w = known[(u, v)] = big + cost[v]
                 else:
-                    w = d["weight"] = big + k * edge_cost(u, v, d) + cost[v]
+                    w = known[(u, v)] = big + k * edge_cost(u, v, d) + cost[v]
             return w
 
-        for _, _, d in self.digraph().edges(data=True):
-            d.pop("weight", None)
         self._weight = weight
 
     def weighted_path(self, source: Node, target: Node) -> list[Node] | None:
@@ -548,11 +422,57 @@ class RobotContactGraph:
             return None
         if self._weight is None:
             self.weigh()
+        path = self._search(s, t, self._weight)  # type: ignore[arg-type]
+        return None if path is None else [self.label(v) for v in path]
+
+    def _search(
+        self, s: int, t: int, weight: Callable[[int, int, dict[str, Any]], float]
+    ) -> list[int] | None:
+        """``networkx.dijkstra_path`` from ``s`` to ``t`` with ``weight`` (each ``big`` plus
+        less than ``big`` over a path: fewest steps first), on :meth:`digraph`, or from
+        :data:`~hierplan.planners.robot_contact.fewest_steps.SUBGRAPH_EDGES` edges on, on
+        the edges of the fewest-steps paths only: the same path (the proof is in
+        :mod:`~hierplan.planners.robot_contact.fewest_steps`)."""
+        if self.number_of_edges() < fewest_steps.SUBGRAPH_EDGES:
+            H = self.digraph()
+        else:
+            H = self._min_step_graph(s, t)
+            if H is None:
+                return None
         try:
-            path = nx.dijkstra_path(self.digraph(), s, t, weight=self._weight)
+            return nx.dijkstra_path(H, s, t, weight=weight)
         except nx.NetworkXNoPath:
             return None
-        return [self.label(v) for v in path]
+
+    def _min_step_graph(self, s: int, t: int) -> nx.DiGraph | None:
+        """The ``networkx.DiGraph`` of the edges (not removed) on the paths with the fewest
+        edges from ``s`` to ``t``, added in this graph's order with :meth:`digraph`'s
+        attributes; ``None`` when ``t`` cannot be reached. Kept for :meth:`edge_data`."""
+        src, dst = self._arrays()
+        live = np.flatnonzero(~self._dead_mask()) if self._removed_count else None
+        a, b = (src, dst) if live is None else (src[live], dst[live])
+        on = fewest_steps.min_step_edges(self._n, a, b, s, t)
+        if on is None:
+            return None
+        at = on if live is None else live[on]
+        H = nx.DiGraph()
+        H.add_nodes_from((s, t))
+        # each edge's operation (a pose's transits, a motion's transfers), in order
+        ends = np.array([op[-1] for op in self._ops], dtype=np.int64)
+        which = np.searchsorted(ends, at, side="right")
+        cuts = np.flatnonzero(np.diff(which)) + 1
+        for group in np.split(np.arange(len(at)), cuts):
+            if not len(group):
+                continue
+            op = self._ops[int(which[group[0]])]
+            e = at[group]
+            pairs = zip(src[e].tolist(), dst[e].tolist(), strict=True)
+            if op[0] == "pose":
+                H.add_edges_from(pairs, kind="transit")
+            else:
+                H.add_edges_from(pairs, kind="transfer", motion=op[1])
+        self._subgraph = H
+        return H
 
     def to_networkx(self) -> nx.DiGraph:
         """The graph as a ``networkx.DiGraph``, nodes and edges added in the order they were

@@ -63,15 +63,14 @@ from hierplan.planners.robot_contact.feasibility import (
     Context,
     PoseData,
     Transfer,
-    margin_shortfall,
     samples_feasible,
-    solution_margins,
     transfer_setup,
     transfer_solve,
 )
 from hierplan.planners.robot_contact.graph import (
     RobotContactGraph,
 )
+from hierplan.planners.robot_contact.margins import margin_shortfall, solution_margins
 from hierplan.planners.robot_contact.result import (
     EnvironmentStep,
     FingerStep,
@@ -431,7 +430,7 @@ def step_cost(
     ctx: Context, pds: Sequence[PoseData], transfers: Sequence[Transfer]
 ) -> Callable[[Node, Node, dict[str, Any]], float]:
     """The robustness cost of an RCG edge for :func:`fewest_steps_path`: the
-    :func:`~hierplan.planners.robot_contact.feasibility.margin_shortfall` of the forces of the
+    :func:`~hierplan.planners.robot_contact.margins.margin_shortfall` of the forces of the
     step it makes (a transfer's at its start, a transit's holding the state reached), from the
     solutions the tests have (their own, or shared from an equal pose). A finger set answered
     without forces (inferred from a feasible subset) takes the best of its subsets'; none known

@@ -1,0 +1,80 @@
+"""The fewest-steps search run on the edges of the fewest-steps paths only: the same path.
+
+The robot-contact searches rank paths fewest edges first, then by a small summed cost
+(:func:`~hierplan.planners.robot_contact.search.fewest_steps_path`): every edge weighs
+``big + c`` with ``c >= 0`` and the summed ``c`` of any simple path below ``big``, and
+networkx's Dijkstra (:func:`networkx.dijkstra_path`) returns the path. On a large graph (the
+combined baseline's: millions of edges) most of that search settles nodes that no
+fewest-steps path to the target passes through, and most of the edge costs it reads (each a
+force solution's margins) are of edges it cannot use. :func:`min_step_edges` finds the edges of
+those paths from two breadth-first distances on the edge arrays (``scipy.sparse.csgraph``):
+with ``d_s`` the steps from the source ``s``, ``d_t`` the steps to the target ``t`` and
+``S = d_s(t)``, the edge ``(u, v)`` lies on a fewest-steps path iff
+``d_s(u) + 1 + d_t(v) = S``. networkx's Dijkstra on the graph of those edges, added in their
+order, returns the very path it returns on the whole graph, ties included, and reads only
+their weights.
+
+Why the same path. Let ``M`` be the nodes with ``d_s + d_t = S`` (those of the fewest-steps
+paths). Dijkstra settles nodes in order of distance, and the distance of ``v`` is
+``d_s(v) big`` plus less than ``big``.
+
+1. If ``u`` is in ``M`` and ``(v, u)`` is an edge with ``d_s(v) = d_s(u) - 1``, then ``v`` is
+   in ``M`` (``d_t(v) <= 1 + d_t(u)``) and the edge is one of the subgraph's.
+2. Every other edge into ``u`` comes from a node with ``d_s(v) >= d_s(u)``, settled after
+   every node at ``d_s(u) - 1``. Those have already given ``u`` its final tentative distance,
+   and the edge offers more by a step, so networkx neither pushes ``u`` again nor changes its
+   path.
+
+So the nodes of ``M`` get their distances and paths only from nodes of ``M``, through the
+subgraph's edges, relaxed in the order of each node's successors (which the subgraph keeps).
+networkx's heap orders entries by distance, then by the order they were pushed, so by
+induction the nodes of ``M`` are settled in the same order in both runs with the same paths,
+and the target, in ``M``, is reached by the same path. The entries of the other nodes are
+interleaved in the whole graph's heap but never change these.
+
+>>> import networkx as nx
+>>> G = nx.DiGraph([(0, 1), (1, 3), (0, 2), (2, 3), (0, 4), (4, 5), (5, 3), (3, 6)])
+>>> src, dst = (np.array(x) for x in zip(*G.edges))
+>>> [tuple(G.edges)[i] for i in min_step_edges(7, src, dst, 0, 3)]
+[(0, 1), (0, 2), (1, 3), (2, 3)]
+>>> min_step_edges(7, src, dst, 3, 0) is None
+True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+SUBGRAPH_EDGES = 100_000
+"""Edges of a :class:`~hierplan.planners.robot_contact.graph.RobotContactGraph` from which its
+searches run on the fewest-steps paths' edges (:func:`min_step_edges`); below, on the whole
+graph (the same path either way; small graphs do not pay for the breadth-first passes)."""
+
+
+def min_step_edges(n: int, src: np.ndarray, dst: np.ndarray, s: int, t: int) -> np.ndarray | None:
+    """The positions ``i`` of the edges ``(src[i], dst[i])`` that lie on a path with the fewest
+    edges from ``s`` to ``t`` (module doc), increasing; ``None`` when ``t`` cannot be reached.
+
+    Args:
+        n: the number of nodes (numbered ``0 .. n - 1``).
+        src: the edges' tails.
+        dst: the edges' heads (repeated pairs allowed).
+        s: the source.
+        t: the target.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import shortest_path
+
+    if s == t:
+        return np.zeros(0, dtype=np.int64)
+    if not len(src):
+        return None
+    ones = np.ones(len(src))
+    fwd = csr_matrix((ones, (src, dst)), shape=(n, n))
+    d_s = shortest_path(fwd, method="D", unweighted=True, indices=s)
+    steps = d_s[t]
+    if not np.isfinite(steps):
+        return None
+    bwd = csr_matrix((ones, (dst, src)), shape=(n, n))
+    d_t = shortest_path(bwd, method="D", unweighted=True, indices=t)
+    return np.flatnonzero(d_s[src] + 1.0 + d_t[dst] == steps)

@@ -1,0 +1,189 @@
+"""The fewest-steps search on the edges of the fewest-steps paths returns networkx's path on
+the whole graph (ties included), and the combined baseline's deferred ranking solves change
+no path.
+
+``hierplan.planners.robot_contact.fewest_steps`` proves the first; here it is checked on random
+graphs with tie-heavy costs and repeated edges, against networkx's Dijkstra and its
+``all_shortest_paths``, and on the robot contact graphs of the tumble and the shelf.
+"""
+
+from __future__ import annotations
+
+import itertools
+from types import SimpleNamespace
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from rcg_paths import built_graph, tumble_path
+
+from hierplan.planners.combined import build_combined_graph
+from hierplan.planners.object_pose import plan_object_poses
+from hierplan.planners.robot_contact import (
+    FINGER_RADIUS,
+    Budget,
+    Context,
+    fewest_steps_path,
+    finger_count,
+    robot_contact_points,
+    step_cost,
+    verified_path,
+)
+from hierplan.planners.robot_contact import fewest_steps as fs_module
+from hierplan.planners.robot_contact.fewest_steps import min_step_edges
+from hierplan.planners.robot_contact.margins import DeferredSolution
+from hierplan.programs.force_feasibility import ForceFeasibilitySolver
+from hierplan.scenario import Margins
+
+
+@st.composite
+def graphs(draw):
+    """A random directed graph as edge arrays (repeated pairs and loops allowed), with node
+    costs in {0, 1, 2} and edge costs in {0, 0.5}: many equal-cost paths."""
+    n = draw(st.integers(2, 14))
+    m = draw(st.integers(0, 4 * n))
+    src = draw(st.lists(st.integers(0, n - 1), min_size=m, max_size=m))
+    dst = draw(st.lists(st.integers(0, n - 1), min_size=m, max_size=m))
+    node_cost = draw(st.lists(st.sampled_from([0, 1, 2]), min_size=n, max_size=n))
+    edge_cost = draw(st.lists(st.sampled_from([0.0, 0.5]), min_size=m, max_size=m))
+    return n, src, dst, node_cost, edge_cost
+
+
+def _digraph(n, src, dst, edge_cost, keep=None):
+    """networkx's graph of the edges (those at ``keep`` only), in order; a repeated pair keeps
+    its first position and its last cost, as ``add_edges_from`` does."""
+    H = nx.DiGraph()
+    H.add_nodes_from(range(n))
+    for i in range(len(src)) if keep is None else keep:
+        H.add_edge(src[i], dst[i], c=edge_cost[i])
+    return H
+
+
+@settings(max_examples=300, deadline=None)
+@given(graphs(), st.data())
+def test_dijkstra_on_the_fewest_steps_edges_is_dijkstra_on_the_whole_graph(g, data):
+    n, src, dst, node_cost, edge_cost = g
+    s = data.draw(st.integers(0, n - 1))
+    t = data.draw(st.integers(0, n - 1))
+    whole = _digraph(n, src, dst, edge_cost)
+    big = 1.0 + n * (2 + 3 * 0.5)
+
+    def weight(u, v, d):
+        return big + 3 * d["c"] + node_cost[v]
+
+    on = min_step_edges(n, np.array(src, dtype=np.int64), np.array(dst, dtype=np.int64), s, t)
+    if not nx.has_path(whole, s, t):
+        assert on is None
+        return
+    assert on is not None and list(on) == sorted(on)
+    # the edges kept are exactly those of the fewest-steps paths
+    on_paths = {e for p in nx.all_shortest_paths(whole, s, t) for e in itertools.pairwise(p)}
+    assert {(src[i], dst[i]) for i in on} == on_paths
+    sub = _digraph(n, src, dst, edge_cost, keep=on)
+    sub_path = nx.dijkstra_path(sub, s, t, weight=weight)
+    assert sub_path == nx.dijkstra_path(whole, s, t, weight=weight)
+
+
+def test_min_step_edges_on_a_known_graph():
+    # two 2-step routes and a 3-step one from 0 to 3; the edge 3 -> 0 is on none
+    src = np.array([0, 1, 0, 2, 0, 4, 5, 3])
+    dst = np.array([1, 3, 2, 3, 4, 5, 3, 0])
+    assert min_step_edges(6, src, dst, 0, 3).tolist() == [0, 1, 2, 3]
+    assert min_step_edges(6, src, dst, 4, 0).tolist() == [5, 6, 7]
+    assert min_step_edges(6, src, dst, 2, 2).tolist() == []
+    assert min_step_edges(6, src[:2], dst[:2], 1, 0) is None
+
+
+@pytest.mark.parametrize("count", [8, 12])
+def test_the_graph_searches_alike_on_its_fewest_steps_edges(tumble, count, monkeypatch):
+    """The robot contact graph searched on the fewest-steps edges (threshold 0) returns
+    networkx's path on its labelled graph, with the margins' ranking and a tie-heavy one, to
+    many nodes, and the stage's verified path, also after removing edges."""
+    ctx, C, pds, transfers = built_graph(
+        tumble, *tumble_path(tumble, 3), count, Margins(0.2, 0.2, 0.05, 1)
+    )
+    H = C.to_networkx()
+    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 0)
+    start, goal = (0, (None, None)), (len(pds) - 1, (None, None))
+    costs = [
+        step_cost(ctx, pds, transfers),
+        lambda u, v, d: 0.5 * (d["kind"] == "transfer") * ((v[1][0] or 0) % 2),
+    ]
+    targets = [*list(H.nodes)[:: max(1, len(H) // 25)], goal]
+    for cost in costs:
+        for target in targets:
+            assert fewest_steps_path(C, start, target, finger_count, cost) == fewest_steps_path(
+                H, start, target, finger_count, cost
+            )
+    path = verified_path(ctx, C, start, goal, pds, transfers)
+    assert path == fewest_steps_path(H, start, goal, finger_count, costs[0])
+    u, v = next((u, v) for u, v in itertools.pairwise(path) if u[0] != v[0])
+    gone = [(u, v), ((u[0], v[1][::-1]), (v[0], v[1][::-1]))]
+    C.remove_edges_from(gone)
+    H.remove_edges_from(gone)
+    assert C.number_of_edges() == H.number_of_edges()
+    for target in targets:
+        assert fewest_steps_path(C, start, target, finger_count, costs[0]) == fewest_steps_path(
+            H, start, target, finger_count, costs[0]
+        )
+
+
+def test_deferred_solution_solves_once_when_read():
+    calls = []
+    answer = SimpleNamespace(feasible=True, status="feasible", k=0.5)
+
+    def solve():
+        calls.append(1)
+        return answer
+
+    sol = DeferredSolution(solve)
+    assert not sol.solved and not calls
+    assert sol.feasible and sol.status == "feasible" and sol.k == 0.5
+    assert sol.solved and len(calls) == 1
+    assert sol.resolve() is answer and len(calls) == 1
+
+    def expired():
+        raise TimeoutError
+
+    late = DeferredSolution(expired)
+    with pytest.raises(TimeoutError):
+        late.feasible  # noqa: B018
+    assert not late.solved
+    unwanted = DeferredSolution(lambda: None)  # e.g. the subsets' forces not marginal
+    assert not unwanted.feasible and unwanted.solved and unwanted.resolve() is None
+    with pytest.raises(AttributeError):
+        unwanted.k  # noqa: B018
+
+
+@pytest.fixture(scope="module")
+def tumble_opg(tumble):
+    from hierplan.planners import plan
+
+    cpath = plan(tumble, seed=0, poses_per_state=2).contact_path
+    return plan_object_poses(tumble, cpath, seed=0, poses_per_state=1)
+
+
+def test_combined_graph_defers_ranking_solves_and_finds_the_same_path(
+    tumble, tumble_opg, monkeypatch
+):
+    """The combined graph with its ranking solves deferred and searched on the fewest-steps
+    edges finds the path of the eager build searched on the whole graph, with fewer programs
+    solved."""
+    kw = dict(surface_discretization=8, margins=tumble.planner.margin)
+    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 10**12)  # the whole graph searched
+    eager = build_combined_graph(tumble, tumble_opg, defer_ranking=False, **kw)
+    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 0)
+    lazy = build_combined_graph(tumble, tumble_opg, **kw)
+    assert lazy.path and lazy.path == eager.path
+    assert lazy.nodes == eager.nodes and lazy.transfer_edges == eager.transfer_edges
+    assert lazy.programs_solved < eager.programs_solved
+
+
+def test_context_defers_only_when_asked(tumble):
+    ctx = Context(
+        tumble, robot_contact_points(tumble.object.polygon, 8), FINGER_RADIUS,
+        ForceFeasibilitySolver(), Budget(10.0), tumble.planner.margin,
+    )  # fmt: skip
+    assert ctx.defer_ranking is False

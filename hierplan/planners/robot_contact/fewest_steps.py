@@ -45,10 +45,13 @@ from __future__ import annotations
 
 import numpy as np
 
-SUBGRAPH_EDGES = 100_000
+SUBGRAPH_EDGES = 10_000
 """Edges of a :class:`~hierplan.planners.robot_contact.graph.RobotContactGraph` from which its
 searches run on the fewest-steps paths' edges (:func:`min_step_edges`); below, on the whole
-graph (the same path either way; small graphs do not pay for the breadth-first passes)."""
+graph (the same path either way). Measured on Table Ib's tumble path: at 5,730 edges
+(discretization 12) both take the same time, at 15,606 (20) the fewest-steps edges halve the
+stage's time, at 63,008 (40) they take a third off; below the threshold a plan does not
+import ``scipy.sparse.csgraph`` (0.11 s)."""
 
 
 def min_step_edges(n: int, src: np.ndarray, dst: np.ndarray, s: int, t: int) -> np.ndarray | None:

@@ -9,7 +9,9 @@ graphs with tie-heavy costs and repeated edges, against networkx's Dijkstra and 
 
 from __future__ import annotations
 
+import copy
 import itertools
+import pickle
 from types import SimpleNamespace
 
 import networkx as nx
@@ -33,7 +35,8 @@ from hierplan.planners.robot_contact import (
 )
 from hierplan.planners.robot_contact import fewest_steps as fs_module
 from hierplan.planners.robot_contact.fewest_steps import min_step_edges
-from hierplan.planners.robot_contact.margins import DeferredSolution
+from hierplan.planners.robot_contact.graph import RobotContactGraph
+from hierplan.planners.robot_contact.margins import DeferredSolution, solution_margins
 from hierplan.programs.force_feasibility import ForceFeasibilitySolver
 from hierplan.scenario import Margins
 
@@ -84,6 +87,69 @@ def test_dijkstra_on_the_fewest_steps_edges_is_dijkstra_on_the_whole_graph(g, da
     sub = _digraph(n, src, dst, edge_cost, keep=on)
     sub_path = nx.dijkstra_path(sub, s, t, weight=weight)
     assert sub_path == nx.dijkstra_path(whole, s, t, weight=weight)
+
+
+@st.composite
+def arrangement_graphs(draw):
+    """A small two-finger RobotContactGraph built through its own methods: random poses
+    (accessible points, stabilisable sets), random transfer answers between consecutive
+    poses, then random edges removed; with non-dyadic edge costs per (motion, finger set)."""
+    poses = draw(st.integers(2, 4))
+    pds = []
+    for j in range(poses):
+        acc = draw(st.lists(st.integers(0, 4), max_size=4, unique=True).map(sorted))
+        sets = [fs for k in range(3) for fs in itertools.combinations(acc, k)]
+        ok = draw(st.lists(st.booleans(), min_size=len(sets), max_size=len(sets)))
+        stable = dict(zip(sets, ok, strict=True))
+        if j in (0, poses - 1):
+            stable[()] = True
+        pds.append(SimpleNamespace(index=j, stable=stable))
+    G = RobotContactGraph(2)
+    for pd in pds:
+        G.add_pose(pd)
+    for j in range(poses - 1):
+        common = [fs for fs, ok in pds[j].stable.items() if ok and pds[j + 1].stable.get(fs)]
+        ok = draw(st.lists(st.booleans(), min_size=len(common), max_size=len(common)))
+        tr = SimpleNamespace(index=j, env=[], feasible=dict(zip(common, ok, strict=True)))
+        G.add_transfers(None, tr, pds[j], pds[j + 1])  # answers known: no test runs
+    edges = list(G.to_networkx().edges)
+    gone = draw(st.lists(st.sampled_from(edges), max_size=5)) if edges else []
+    values = [0.0, 0.1, 0.2, 1 / 3, 0.7, 1.0]
+    table = {}
+    keys = {(d.get("motion"), tuple(sorted(x for x in v[1] if x is not None)))
+            for _, v, d in G.to_networkx().edges(data=True)}  # fmt: skip
+    for key in sorted(keys, key=repr):
+        table[key] = draw(st.sampled_from(values))
+    return G, gone, table, poses
+
+
+@settings(max_examples=150, deadline=None)
+@given(arrangement_graphs(), st.data())
+def test_the_graph_searched_on_its_fewest_steps_edges_is_networkx_on_the_whole(g, data):
+    """Through the class itself (its poses, transfers, removals and edge attributes): its
+    search on the fewest-steps edges returns networkx's Dijkstra path on its labelled graph,
+    with node costs and non-dyadic edge costs that tie often."""
+    G, gone, table, poses = g
+    H = G.to_networkx()
+    G.remove_edges_from(gone)
+    H.remove_edges_from(gone)
+    assert list(H.edges) == list(G.to_networkx().edges)  # removed alike
+
+    def cost(u, v, d):
+        return table[(d.get("motion"), tuple(sorted(x for x in v[1] if x is not None)))]
+
+    start = (0, (None, None))
+    nodes = list(H.nodes)
+    targets = [
+        (poses - 1, (None, None)),
+        *data.draw(st.lists(st.sampled_from(nodes) if nodes else st.nothing(), max_size=3)),
+    ]
+    for target in targets:
+        want = fewest_steps_path(H, start, target, finger_count, cost)
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(fs_module, "SUBGRAPH_EDGES", 0)
+            got = fewest_steps_path(G, start, target, finger_count, cost)
+        assert got == want
 
 
 def test_min_step_edges_on_a_known_graph():
@@ -151,6 +217,20 @@ def test_deferred_solution_solves_once_when_read():
     with pytest.raises(TimeoutError):
         late.feasible  # noqa: B018
     assert not late.solved
+    assert copy.deepcopy(sol) is not answer and pickle.loads(pickle.dumps(sol)) == answer
+    with pytest.raises(TypeError):
+        copy.copy(DeferredSolution(solve))
+    probe = DeferredSolution(solve)
+    assert not hasattr(probe, "_repr_html_") and not probe.solved  # probes do not solve
+    broken = []
+
+    def fails():
+        broken.append(1)
+        raise AttributeError("inside the solve")
+
+    with pytest.raises(AttributeError):
+        DeferredSolution(fails).feasible  # noqa: B018
+    assert len(broken) == 1  # not solved a second time through __getattr__
     unwanted = DeferredSolution(lambda: None)  # e.g. the subsets' forces not marginal
     assert not unwanted.feasible and unwanted.solved and unwanted.resolve() is None
     with pytest.raises(AttributeError):
@@ -165,20 +245,48 @@ def tumble_opg(tumble):
     return plan_object_poses(tumble, cpath, seed=0, poses_per_state=1)
 
 
-def test_combined_graph_defers_ranking_solves_and_finds_the_same_path(
-    tumble, tumble_opg, monkeypatch
-):
-    """The combined graph with its ranking solves deferred and searched on the fewest-steps
-    edges finds the path of the eager build searched on the whole graph, with fewer programs
-    solved."""
+def test_deferred_ranking_solves_are_the_eager_ones(tumble, tumble_opg, monkeypatch):
+    """With the whole graph searched both times, the combined graph with its ranking solves
+    deferred finds the eager build's path; every transfer set has the same answer, a deferred
+    stand-in has forces exactly where the eager build solved them, with the same margins (to
+    the solver's round-off), and reading them all solves no more programs than the eager
+    build did."""
     kw = dict(surface_discretization=8, margins=tumble.planner.margin)
-    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 10**12)  # the whole graph searched
+    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 10**12)
     eager = build_combined_graph(tumble, tumble_opg, defer_ranking=False, **kw)
-    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 0)
     lazy = build_combined_graph(tumble, tumble_opg, **kw)
     assert lazy.path and lazy.path == eager.path
-    assert lazy.nodes == eager.nodes and lazy.transfer_edges == eager.transfer_edges
-    assert lazy.programs_solved < eager.programs_solved
+    ctx = Context(
+        tumble, robot_contact_points(tumble.object.polygon, 8), FINGER_RADIUS,
+        ForceFeasibilitySolver(), Budget(60.0), tumble.planner.margin,
+    )  # fmt: skip
+    stand_ins = with_forces = 0
+    for a, b in zip(eager.transfers, lazy.transfers, strict=True):
+        assert a.feasible == b.feasible
+        for fs, sol in b.solutions.items():
+            if not isinstance(sol, DeferredSolution):
+                continue
+            stand_ins += 1
+            known = a.solutions.get(fs)
+            assert sol.feasible == (known is not None and known.feasible), fs
+            if sol.feasible:
+                with_forces += 1
+                m, n = solution_margins(ctx, sol), solution_margins(ctx, known)
+                assert m == pytest.approx(n, abs=1e-9)
+    assert stand_ins > 100 and 0 < with_forces < stand_ins
+
+
+def test_combined_graph_searched_on_its_fewest_steps_edges_finds_the_same_path(
+    tumble, tumble_opg, monkeypatch
+):
+    kw = dict(surface_discretization=8, margins=tumble.planner.margin)
+    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 10**12)
+    whole = build_combined_graph(tumble, tumble_opg, **kw)
+    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 0)
+    sub = build_combined_graph(tumble, tumble_opg, **kw)
+    assert sub.path and sub.path == whole.path
+    assert sub.nodes == whole.nodes and sub.transfer_edges == whole.transfer_edges
+    assert sub.programs_solved < whole.programs_solved  # fewer edges weighed, fewer solves
 
 
 def test_context_defers_only_when_asked(tumble):

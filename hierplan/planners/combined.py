@@ -83,6 +83,7 @@ class CombinedGraph:
         transit_edges: undirected transit pairs.
         transfer_edges: directed transfer edges.
         motions: motions tested for transfers.
+        transfers: the transfer tests of those motions, in order (their answers and forces).
         programs_solved: force programs solved.
         timed_out: whether the budget ran out while building.
         time_s: wall time of construction and search.
@@ -95,6 +96,7 @@ class CombinedGraph:
     transit_edges: int
     transfer_edges: int
     motions: int
+    transfers: list[Any]
     programs_solved: int
     timed_out: bool
     time_s: float
@@ -207,6 +209,7 @@ def build_combined_graph(
         transit_edges=counts["transit"],
         transfer_edges=counts["transfer"],
         motions=motions,
+        transfers=transfers,
         programs_solved=solver.programs_solved - solved0,
         timed_out=timed_out,
         time_s=time.perf_counter() - t0,

@@ -129,10 +129,13 @@ def remove_transfers(
     """Marks the transfers of ``sets`` along ``tr`` (pose ``j`` to pose ``k``: ``j + 1`` on a
     pose path, any two poses of the combined graph) infeasible and removes their edges (every
     arrangement) from ``G``."""
+    gone = []
     for fs in sets:
         tr.feasible[fs] = False
-        # no has_edge test: it would build the networkx graph of a graph still growing
-        G.remove_edges_from([((j, c), (k, c)) for c in arrangements(fs, G.fingers)])
+        gone += [((j, c), (k, c)) for c in arrangements(fs, G.fingers)]
+    # one call (one pass over the edges); no has_edge test: it would build the networkx
+    # graph of a graph still growing
+    G.remove_edges_from(gone)
 
 
 def unstable_end_reason(ctx: Context, pd: PoseData, label: str) -> str:

@@ -50,6 +50,7 @@ Margins
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import time
@@ -315,7 +316,11 @@ def _marginal(ctx: Context, tr: Transfer, subs: list[FingerSet]) -> bool:
     """Whether every feasible subset among ``subs`` with forces known keeps less margin than
     :data:`~hierplan.planners.robot_contact.margins.ROBUST_ENOUGH` (and at least one has forces
     known)."""
-    known = [tr.solutions[s] for s in subs if s in tr.solutions and tr.solutions[s].feasible]
+    return _all_marginal(ctx, [tr.solutions[s] for s in subs if s in tr.solutions])
+
+
+def _all_marginal(ctx: Context, sols: list[ForceSolution]) -> bool:
+    known = [x for x in sols if x.feasible]
     return bool(known) and all(margin_shortfall(solution_margins(ctx, x)) > 0.0 for x in known)
 
 
@@ -492,9 +497,10 @@ def transfer_feasible(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -
         # more fingers may add margin where the subsets' forces are marginal: their own
         # forces at the start (feasibility is known), for the search's ranking
         if ctx.defer_ranking:
-            tr.solutions[fs] = tr.memo[("sol", fs)] = DeferredSolution(  # type: ignore[index]
-                lambda: _ranking_solve(ctx, tr, pd, fs, subs)
-            )
+            # the subsets' forces as they stand now, read when these are
+            known = [tr.solutions[s] for s in subs if s in tr.solutions]
+            later = DeferredSolution(functools.partial(_ranking_solve, ctx, tr, pd, fs, known))
+            tr.solutions[fs] = tr.memo[("sol", fs)] = later  # type: ignore[index,assignment]
             return True
         if _marginal(ctx, tr, subs):
             sol = transfer_solve(ctx, tr, pd, fs)
@@ -517,11 +523,12 @@ def transfer_feasible(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -
 
 
 def _ranking_solve(
-    ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet, subs: list[FingerSet]
+    ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet, subs: list[ForceSolution]
 ) -> ForceSolution | None:
     """The forces :func:`transfer_feasible` solves for the ranking of the inferred set ``fs``
-    (``None`` when its subsets' forces are not marginal: it would not solve them)."""
-    if not _marginal(ctx, tr, subs):
+    (``None`` when the forces of its subsets, ``subs`` as they stood when ``fs`` was tested,
+    are not marginal: it would not solve them)."""
+    if not _all_marginal(ctx, subs):
         return None
     sol = transfer_solve(ctx, tr, pd, fs)
     ctx.count(sol)

@@ -7,7 +7,8 @@ networkx's Dijkstra (:func:`networkx.dijkstra_path`) returns the path. On a larg
 combined baseline's: millions of edges) most of that search settles nodes that no
 fewest-steps path to the target passes through, and most of the edge costs it reads (each a
 force solution's margins) are of edges it cannot use. :func:`min_step_edges` finds the edges of
-those paths from two breadth-first distances on the edge arrays (``scipy.sparse.csgraph``):
+those paths from two step distances on the edge arrays (``scipy.sparse.csgraph``'s
+unweighted shortest paths):
 with ``d_s`` the steps from the source ``s``, ``d_t`` the steps to the target ``t`` and
 ``S = d_s(t)``, the edge ``(u, v)`` lies on a fewest-steps path iff
 ``d_s(u) + 1 + d_t(v) = S``. networkx's Dijkstra on the graph of those edges, added in their
@@ -30,7 +31,22 @@ subgraph's edges, relaxed in the order of each node's successors (which the subg
 networkx's heap orders entries by distance, then by the order they were pushed, so by
 induction the nodes of ``M`` are settled in the same order in both runs with the same paths,
 and the target, in ``M``, is reached by the same path. The entries of the other nodes are
-interleaved in the whole graph's heap but never change these.
+interleaved in the whole graph's heap but never change these: the push counters differ
+between the runs, their order among ``M``'s entries does not. A pair of nodes repeated in the
+edge arrays is one edge of a ``networkx.DiGraph`` (its first position, its last attributes) and
+is kept or dropped whole, so the subgraph's edges are the whole graph's with the same order
+and attributes.
+
+What this rests on: the weights are a function of the edge alone (the same float whenever it
+is read), each ``big`` plus a part ``>= 0`` whose sum over any simple path is below ``big``
+(the callers' node and edge costs are in ``[0, max]``), and networkx's
+``_dijkstra_multisource`` as it is (strict improvements, a heap of
+``(distance, counter, node)``, a stop at the target; read in networkx 3.6). Floats: the
+distances of ``M``'s nodes are the same sums in the same order in both runs; the comparisons
+only the whole graph makes are relaxations rejected by about ``big``, far above the round-off
+of any path's sum. ``tests/test_fewest_steps.py`` checks the equality on random graphs with
+tie-heavy costs, through :class:`~hierplan.planners.robot_contact.graph.RobotContactGraph`
+with removed edges, and on the robot contact graphs of the tumble.
 
 >>> import networkx as nx
 >>> G = nx.DiGraph([(0, 1), (1, 3), (0, 2), (2, 3), (0, 4), (4, 5), (5, 3), (3, 6)])

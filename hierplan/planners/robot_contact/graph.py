@@ -292,7 +292,9 @@ class RobotContactGraph:
         return a is not None and b is not None and self.digraph().has_edge(a, b)
 
     def edge_data(self, u: Node, v: Node) -> dict:
-        """The attributes of edge ``u -> v`` (``kind``; ``motion`` for a transfer)."""
+        """The attributes of edge ``u -> v`` (``kind``; ``motion`` for a transfer): from the
+        last search's subgraph when it holds the edge (a path's edges), else from
+        :meth:`digraph` (built if it is not: every edge)."""
         a, b = self.node_id(u), self.node_id(v)
         if a is None or b is None:
             raise KeyError(f"the edge {u}-{v} is not in the graph")
@@ -303,7 +305,9 @@ class RobotContactGraph:
 
     def remove_edges_from(self, edges: Iterable[tuple[Node, Node]]) -> None:
         """Removes the edges ``(u, v)`` given (those that are not edges are ignored), as
-        ``networkx.DiGraph.remove_edges_from`` does."""
+        ``networkx.DiGraph.remove_edges_from`` does: every copy of the pair in the edge arrays
+        now (an edge added again later is an edge, as in networkx). One pass over the edges
+        per call: give every edge to remove in one call."""
         ids = [(self.node_id(u), self.node_id(v)) for u, v in edges]
         n = max(self._n, 1)
         want = [a * n + b for a, b in ids if a is not None and b is not None]

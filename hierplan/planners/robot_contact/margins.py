@@ -40,13 +40,16 @@ class DeferredSolution:
     solved when first read, or found not to be wanted.
 
     ``solve`` gives the solution, or ``None`` when the program turns out not to be needed;
-    it is called once, on the first read (and raises what it raises, e.g. the planner's
-    budget running out, leaving the stand-in unsolved), with the data captured when the
-    stand-in was made, so the answer is the one solving it then would have given (up to the
-    solver's state: one persistent Clarabel solver per contact pattern, scaled for the first
-    program of the pattern it solved). :attr:`feasible` is ``False`` for ``None``, as for an
-    infeasible solution: readers treat both as no forces known. Every other attribute is the
-    solution's, to be read only when it is feasible.
+    it is called once, on the first read of :attr:`feasible` or of a solution's attribute
+    (and raises what it raises, e.g. the planner's budget running out, leaving the stand-in
+    unsolved), with the data captured when the stand-in was made. The answer is the one
+    solving the program then would have given up to the solver's state: the force solver
+    keeps one Clarabel solver per contact pattern, scaled for the first program of the
+    pattern it solved, so the same program solved later may differ in its last bits.
+    :attr:`feasible` is ``False`` for ``None``, as for an infeasible solution: readers treat
+    both as no forces known. Every other public attribute is the solution's, to be read only
+    when it is feasible. A solved stand-in copies and pickles as its solution; an unsolved
+    one does not (it would have to solve).
     """
 
     __slots__ = ("_solve", "_sol")
@@ -62,8 +65,9 @@ class DeferredSolution:
 
     def resolve(self) -> ForceSolution | None:
         """The solution (``solve`` run now if it was not), ``None`` if not wanted."""
-        if self._solve is not None:
-            self._sol = self._solve()
+        solve = self._solve
+        if solve is not None:
+            self._sol = solve()
             self._solve = None
         return self._sol
 
@@ -73,10 +77,24 @@ class DeferredSolution:
         return sol is not None and sol.feasible
 
     def __getattr__(self, name: str) -> Any:
+        # only the solution's public attributes: private and special names (copy, pickle,
+        # display hooks probing the object), and the properties above when they raised,
+        # neither solve nor recurse
+        if name.startswith("_") or name in ("feasible", "solved"):
+            raise AttributeError(name)
         sol = self.resolve()
         if sol is None:
             raise AttributeError(f"{name}: no forces were solved (not wanted)")
         return getattr(sol, name)
+
+    def __reduce__(self) -> tuple:
+        if not self.solved:
+            raise TypeError("an unsolved DeferredSolution cannot be copied or pickled")
+        return (_identity, (self._sol,))
+
+
+def _identity(x: Any) -> Any:
+    return x
 
 
 def solution_margins(

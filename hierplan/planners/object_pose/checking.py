@@ -56,7 +56,7 @@ class MotionChecker:
 
     def samples(self, prim: Primitive) -> np.ndarray:
         n = max(1, math.ceil(prim.vertex_travel(self.poly.vertices) / self.spacing))
-        return prim.poses(np.linspace(0.0, 1.0, n + 1))
+        return prim.poses(_fractions(n))
 
     def states_ok(self, items: Sequence[Item]) -> np.ndarray:
         """Per item: whether the states along it are ``s_from`` throughout (when
@@ -84,10 +84,7 @@ class MotionChecker:
         travel = np.array([items[k][0].vertex_travel(verts) for k in cand])
         J = np.maximum(1, np.ceil(travel / COARSE_SPACING_M).astype(int))
         Xc = np.vstack(
-            [
-                items[k][0].poses(np.linspace(0.0, 1.0, 2 * j + 1))
-                for k, j in zip(cand, J, strict=True)
-            ]
+            [items[k][0].poses(_fractions(2 * int(j))) for k, j in zip(cand, J, strict=True)]
         )
         offsets = np.concatenate([[0], np.cumsum(2 * J + 1)])
         codes_c, dist = oracle.codes_and_distances(Xc)
@@ -108,35 +105,41 @@ class MotionChecker:
             pair_cnt = np.any(cnt[ia] >= 2, axis=1) | np.any(cnt[ia + 2] >= 2, axis=1)
             proven &= ~(turning & pair_cnt)
         fine_parts: dict[int, list[tuple[int, np.ndarray]]] = {}
-        for q in np.nonzero(~proven)[0]:
+        spacing = self.spacing
+        for q in np.nonzero(~proven)[0].tolist():
             c = int(item_of_iv[q])
             j = int(j_of_iv[q])
-            n = max(1, math.ceil(float(tau[q, 0]) / self.spacing))
-            s = (j + np.linspace(0.0, 1.0, n + 1)[1:-1]) / J[c]
+            n = max(1, math.ceil(float(tau[q, 0]) / spacing))
+            s = (j + _fractions(n)[1:-1]) / J[c]
             fine_parts.setdefault(c, []).append((j, s))
         fine_codes: dict[int, dict[int, np.ndarray]] = {}
+        wa = want_a[np.array(cand)]  # per candidate
+        owner = np.repeat(np.arange(len(cand)), 2 * J + 1)
+        # per candidate: its samples not in its start state (coarse, then fine below)
+        off = np.bincount(owner, weights=codes_c != wa[owner], minlength=len(cand))
         if fine_parts:
             chunks = []
             keys = []
             for c, parts in fine_parts.items():
-                prim = items[cand[c]][0]
-                for j, s in parts:
-                    if len(s):
-                        chunks.append(prim.poses(s))
-                        keys.append((c, j, len(s)))
+                ss = [s for _, s in parts if len(s)]
+                if ss:  # poses() is elementwise in s: one call per primitive, the same poses
+                    chunks.append(items[cand[c]][0].poses(np.concatenate(ss)))
+                    keys += [(c, j, len(s)) for j, s in parts if len(s)]
             if chunks:
                 allc = oracle.codes(np.vstack(chunks))
                 pos = 0
                 for c, j, n in keys:
                     fine_codes.setdefault(c, {})[j] = allc[pos : pos + n]
                     pos += n
+                fo = np.repeat([c for c, _, _ in keys], [n for _, _, n in keys])
+                off += np.bincount(fo, weights=allc != wa[fo], minlength=len(cand))
         for c, k in enumerate(cand):
-            cc = codes_c[offsets[c] : offsets[c + 1]]
-            fc = fine_codes.get(c, {})
             a, b = want_a[k], want_b[k]
             if a == b:
-                ok[k] = bool(np.all(cc == a)) and all(bool(np.all(v == a)) for v in fc.values())
+                ok[k] = off[c] == 0
                 continue
+            cc = codes_c[offsets[c] : offsets[c + 1]]
+            fc = fine_codes.get(c, {})
             seq = []
             for j in range(J[c]):
                 seq.append(cc[2 * j : 2 * j + 1])
@@ -230,3 +233,22 @@ class MotionChecker:
                 if np.all((Q - c) @ n0 >= -EPS) and np.all((Q - c) @ n1 >= -EPS):
                     return True
         return False
+
+
+_FRACTIONS: dict[int, np.ndarray] = {}
+
+
+def _fractions(n: int) -> np.ndarray:
+    """``numpy.linspace(0, 1, n + 1)``, bit for bit (``i * (1 / n)``, the last exactly 1),
+    made once per ``n`` (read-only: callers take slices or new arrays of it).
+
+    >>> bool(np.array_equal(_fractions(7), np.linspace(0.0, 1.0, 8)))
+    True
+    """
+    out = _FRACTIONS.get(n)
+    if out is None:
+        out = np.append(np.arange(n) * (1.0 / n), 1.0)
+        out.setflags(write=False)
+        if len(_FRACTIONS) < 4096:
+            _FRACTIONS[n] = out
+    return out

@@ -60,14 +60,12 @@ class StateOracle:
         verts = self.poly.vertices
         nm3 = 3 * self.poly.n
         c, s = np.cos(X[:, 2]), np.sin(X[:, 2])
-        V = np.stack(
-            [
-                c[:, None] * verts[None, :, 0] - s[:, None] * verts[None, :, 1] + X[:, 0, None],
-                s[:, None] * verts[None, :, 0] + c[:, None] * verts[None, :, 1] + X[:, 1, None],
-            ],
-            axis=2,
-        )  # (K, n, 2)
-        lo, hi = V.min(axis=1), V.max(axis=1)
+        Vx = c[:, None] * verts[None, :, 0] - s[:, None] * verts[None, :, 1] + X[:, 0, None]
+        Vy = s[:, None] * verts[None, :, 0] + c[:, None] * verts[None, :, 1] + X[:, 1, None]
+        V = np.stack([Vx, Vy], axis=2)  # (K, n, 2)
+        # the bounding boxes, reduced over the contiguous (K, n) arrays (the same values)
+        lo = np.stack([Vx.min(axis=1), Vy.min(axis=1)], axis=1)
+        hi = np.stack([Vx.max(axis=1), Vy.max(axis=1)], axis=1)
         tol = self.tol
         per_obstacle = []
         dist: list[tuple[np.ndarray, np.ndarray]] = []

@@ -66,6 +66,7 @@ from hierplan.planners.object_pose.primitives import (
     PoseNode,
     Primitive,
     motion_cost,
+    prehensile_moves,
 )
 from hierplan.planners.object_pose.result import OPGCounts
 from hierplan.planners.object_pose.transitions import Transitions
@@ -231,6 +232,18 @@ class OPGBuilder:
         self.G.add_edge(u, v, lazy=item, weight=lb)
         self.G.add_edge(v, u, lazy=item, weight=lb)
         self.counts.unchecked_edges += 2
+
+    def add_unchecked_many(
+        self, pairs: list[tuple[int, int]], prims: list[Primitive], costs: list[float]
+    ) -> None:
+        """:meth:`add_unchecked` of each pair ``(u, v)`` with the one free-state option
+        ``prims[i]`` of cost ``costs[i]``, in order: the same edges and attributes."""
+        edges: list[tuple[int, int, dict[str, Any]]] = []
+        for (u, v), prim, lb in zip(pairs, prims, costs, strict=True):
+            item = (u, [[(prim, FREE, FREE)]], "prehensile", lb)
+            edges += [(u, v, {"lazy": item, "weight": lb}), (v, u, {"lazy": item, "weight": lb})]
+        self.G.add_edges_from(edges)
+        self.counts.unchecked_edges += len(edges)
 
     def check_edges(self, edges: Iterable[tuple[int, int]]) -> None:
         """Checks unchecked edges (both directions of each pair in one batch): a pair with no
@@ -410,6 +423,11 @@ class OPGBuilder:
                     self.add_connection(a, b, conn, both=True)
             return
         pairs = self._near_pairs(ids, every=not S)
+        if not S and self.lazy:  # the free state's moves, costed at once (the same floats)
+            X = [(self.nodes[a].X, self.nodes[b].X) for a, b in pairs]
+            prims, costs = prehensile_moves([x for x, _ in X], [y for _, y in X], self.radius)
+            self._tick()
+            return self.add_unchecked_many(pairs, prims, costs)
         groups = []
         for a, b in pairs:
             XA, XB = self.nodes[a].X, self.nodes[b].X
@@ -480,9 +498,7 @@ class OPGBuilder:
         return [[(p, S, S) for p in prims] for prims in options]
 
     def _free_options(self, XA: Pose, XB: Pose) -> list[Option]:
-        dth = float(wrap_angle(XB[2] - XA[2]))
-        prim = Primitive("prehensile", XA, np.array([XB[0], XB[1], XA[2] + dth]))
-        return [[(prim, FREE, FREE)]]
+        return [[(prehensile_moves([XA], [XB], self.radius)[0][0], FREE, FREE)]]
 
     def _connect_family(self, XA: Pose, XB: Pose, S: ContactState) -> Connection | None:
         """Along a one-DOF two-PC family: alternate a rotation about one contact and a slide

@@ -15,6 +15,7 @@ from in any OPG; :func:`motion_to_dict` writes a motion with its contact modes a
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -110,6 +111,28 @@ def motion_cost(prim: Primitive, radius: float) -> float:
     else:
         path = float(np.hypot(*(np.asarray(prim.X1[:2]) - np.asarray(prim.X0[:2]))))
     return path + radius * dth + MOTION_COST_M
+
+
+def prehensile_moves(
+    starts: Sequence[Pose], ends: Sequence[Pose], radius: float
+) -> tuple[list[Primitive], list[float]]:
+    """The prehensile primitive from each ``starts[i]`` to ``ends[i]`` (the shorter way round
+    in angle) and its :func:`motion_cost`, all at once: the same primitives and floats as one
+    by one (each ``Primitive.X0`` is ``starts[i]`` itself).
+
+    >>> prims, costs = prehensile_moves([np.zeros(3)], [np.array([0.3, 0.4, 0.0])], 0.1)
+    >>> prims[0].type, round(costs[0], 6)
+    ('prehensile', 0.51)
+    """
+    if not len(starts):
+        return [], []
+    P = np.array(starts, dtype=float).reshape(-1, 3)
+    Q = np.array(ends, dtype=float).reshape(-1, 3)
+    X1 = np.column_stack([Q[:, 0], Q[:, 1], P[:, 2] + wrap_angle(Q[:, 2] - P[:, 2])])
+    d = X1[:, :2] - P[:, :2]
+    cost = np.hypot(d[:, 0], d[:, 1]) + radius * np.abs(X1[:, 2] - P[:, 2]) + MOTION_COST_M
+    prims = [Primitive("prehensile", X0, Y) for X0, Y in zip(starts, X1, strict=True)]
+    return prims, cost.tolist()
 
 
 @dataclass(eq=False)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import itertools
 import pickle
+import sys
 from types import SimpleNamespace
 
 import networkx as nx
@@ -34,11 +35,28 @@ from hierplan.planners.robot_contact import (
     verified_path,
 )
 from hierplan.planners.robot_contact import fewest_steps as fs_module
-from hierplan.planners.robot_contact.fewest_steps import min_step_edges
+from hierplan.planners.robot_contact.fewest_steps import min_step_edges, reachable
 from hierplan.planners.robot_contact.graph import RobotContactGraph
 from hierplan.planners.robot_contact.margins import DeferredSolution, solution_margins
 from hierplan.programs.force_feasibility import ForceFeasibilitySolver
 from hierplan.scenario import Margins
+
+
+def _whole_graph_searched(monkeypatch) -> None:
+    """No search runs on the fewest-steps edges, csgraph imported or not."""
+    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 10**12)
+    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES_LOADED", 10**12)
+
+
+def test_the_threshold_is_lower_once_csgraph_is_imported(monkeypatch):
+    import scipy.sparse.csgraph  # noqa: F401
+
+    assert fs_module.use_subgraph(fs_module.SUBGRAPH_EDGES)
+    assert fs_module.use_subgraph(fs_module.SUBGRAPH_EDGES_LOADED)
+    assert not fs_module.use_subgraph(fs_module.SUBGRAPH_EDGES_LOADED - 1)
+    monkeypatch.delitem(sys.modules, "scipy.sparse.csgraph")
+    assert not fs_module.use_subgraph(fs_module.SUBGRAPH_EDGES - 1)
+    assert fs_module.use_subgraph(fs_module.SUBGRAPH_EDGES)
 
 
 @st.composite
@@ -77,6 +95,7 @@ def test_dijkstra_on_the_fewest_steps_edges_is_dijkstra_on_the_whole_graph(g, da
         return big + 3 * d["c"] + node_cost[v]
 
     on = min_step_edges(n, np.array(src, dtype=np.int64), np.array(dst, dtype=np.int64), s, t)
+    assert reachable(n, np.array(src), np.array(dst), s) == nx.descendants(whole, s)
     if not nx.has_path(whole, s, t):
         assert on is None
         return
@@ -150,6 +169,9 @@ def test_the_graph_searched_on_its_fewest_steps_edges_is_networkx_on_the_whole(g
             mp.setattr(fs_module, "SUBGRAPH_EDGES", 0)
             got = fewest_steps_path(G, start, target, finger_count, cost)
         assert got == want
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(fs_module, "SUBGRAPH_EDGES", 0)
+        assert G.descendants(start) == nx.descendants(H, start)  # from the edge arrays
 
 
 def test_min_step_edges_on_a_known_graph():
@@ -252,7 +274,7 @@ def test_deferred_ranking_solves_are_the_eager_ones(tumble, tumble_opg, monkeypa
     the solver's round-off), and reading them all solves no more programs than the eager
     build did."""
     kw = dict(surface_discretization=8, margins=tumble.planner.margin)
-    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 10**12)
+    _whole_graph_searched(monkeypatch)
     eager = build_combined_graph(tumble, tumble_opg, defer_ranking=False, **kw)
     lazy = build_combined_graph(tumble, tumble_opg, **kw)
     assert lazy.path and lazy.path == eager.path
@@ -280,7 +302,7 @@ def test_combined_graph_searched_on_its_fewest_steps_edges_finds_the_same_path(
     tumble, tumble_opg, monkeypatch
 ):
     kw = dict(surface_discretization=8, margins=tumble.planner.margin)
-    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 10**12)
+    _whole_graph_searched(monkeypatch)
     whole = build_combined_graph(tumble, tumble_opg, **kw)
     monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 0)
     sub = build_combined_graph(tumble, tumble_opg, **kw)

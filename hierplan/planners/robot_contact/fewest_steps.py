@@ -59,6 +59,8 @@ True
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 SUBGRAPH_EDGES = 10_000
@@ -68,6 +70,21 @@ graph (the same path either way). Measured on Table Ib's tumble path: at 5,730 e
 (discretization 12) both take the same time, at 15,606 (20) the fewest-steps edges halve the
 stage's time, at 63,008 (40) they take a third off; below the threshold a plan does not
 import ``scipy.sparse.csgraph`` (0.11 s)."""
+
+SUBGRAPH_EDGES_LOADED = 1_000
+"""The threshold once ``scipy.sparse.csgraph`` is imported (by an earlier search of this
+process): the two passes then cost a few milliseconds against the networkx graph's build
+(the shelf's graph at 40 points, 8,650 edges: 0.24-0.25 s a stage against 0.26-0.27 s)."""
+
+
+def use_subgraph(edges: int) -> bool:
+    """Whether a search of a graph with ``edges`` edges runs on its fewest-steps edges
+    (:data:`SUBGRAPH_EDGES`, or :data:`SUBGRAPH_EDGES_LOADED` when the import is paid)."""
+    if edges >= SUBGRAPH_EDGES:
+        return True
+    return "scipy.sparse.csgraph" in sys.modules and edges >= min(
+        SUBGRAPH_EDGES, SUBGRAPH_EDGES_LOADED
+    )
 
 
 def min_step_edges(n: int, src: np.ndarray, dst: np.ndarray, s: int, t: int) -> np.ndarray | None:
@@ -97,3 +114,21 @@ def min_step_edges(n: int, src: np.ndarray, dst: np.ndarray, s: int, t: int) -> 
     bwd = csr_matrix((ones, (dst, src)), shape=(n, n))
     d_t = shortest_path(bwd, method="D", unweighted=True, indices=t)
     return np.flatnonzero(d_s[src] + 1.0 + d_t[dst] == steps)
+
+
+def reachable(n: int, src: np.ndarray, dst: np.ndarray, s: int) -> set[int]:
+    """The nodes reachable from ``s`` along the edges ``(src[i], dst[i])``, ``s`` excluded
+    (``networkx.descendants``'s set), from one breadth-first order of
+    ``scipy.sparse.csgraph``.
+
+    >>> sorted(reachable(5, np.array([0, 1, 3]), np.array([1, 2, 4]), 0))
+    [1, 2]
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import breadth_first_order
+
+    if not len(src):
+        return set()
+    A = csr_matrix((np.ones(len(src)), (src, dst)), shape=(n, n))
+    order = breadth_first_order(A, s, directed=True, return_predecessors=False)
+    return set(order.tolist()) - {s}

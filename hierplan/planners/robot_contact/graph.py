@@ -330,9 +330,17 @@ class RobotContactGraph:
         return {self.label(v) for v in self._reach(source)}
 
     def _reach(self, source: Node) -> set[int]:
+        """``networkx.descendants`` of ``source`` (a large graph: the same set from the edge
+        arrays, :func:`~hierplan.planners.robot_contact.fewest_steps.reachable`)."""
         s = self.node_id(source)
         if s is None:
             raise nx.NetworkXError(f"The node {source} is not in the graph.")
+        if self._digraph is None and fewest_steps.use_subgraph(self.number_of_edges()):
+            src, dst = self._arrays()
+            if self._removed_count:
+                live = ~self._dead_mask()
+                src, dst = src[live], dst[live]
+            return fewest_steps.reachable(self._n, src, dst, s)
         return nx.descendants(self.digraph(), s)
 
     def farthest_pose(self, source: Node) -> int:
@@ -434,10 +442,11 @@ class RobotContactGraph:
     ) -> list[int] | None:
         """``networkx.dijkstra_path`` from ``s`` to ``t`` with ``weight`` (each ``big`` plus
         less than ``big`` over a path: fewest steps first), on :meth:`digraph`, or from
-        :data:`~hierplan.planners.robot_contact.fewest_steps.SUBGRAPH_EDGES` edges on, on
-        the edges of the fewest-steps paths only: the same path (the proof is in
+        :data:`~hierplan.planners.robot_contact.fewest_steps.SUBGRAPH_EDGES` edges on
+        (:func:`~hierplan.planners.robot_contact.fewest_steps.use_subgraph`), on the edges of
+        the fewest-steps paths only: the same path (the proof is in
         :mod:`~hierplan.planners.robot_contact.fewest_steps`)."""
-        if self.number_of_edges() < fewest_steps.SUBGRAPH_EDGES:
+        if not fewest_steps.use_subgraph(self.number_of_edges()):
             H = self.digraph()
         else:
             H = self._min_step_graph(s, t)

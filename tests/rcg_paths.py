@@ -12,6 +12,7 @@ from hierplan.planners.robot_contact import (
     RobotContactGraph,
     add_pose_nodes,
     add_transfer_edges,
+    fewest_steps,
     robot_contact_points,
     transfer_setup,
 )
@@ -48,3 +49,11 @@ def built_graph(
         transfers.append(transfer_setup(ctx, j, pds[j], m))
         add_transfer_edges(ctx, G, transfers[-1], pds[j], pds[j + 1], n, counts)
     return ctx, G, pds, transfers
+
+
+def search_on(monkeypatch, whole: bool) -> None:  # noqa: ANN001
+    """Every robot contact graph searched whole (``whole``), or on its fewest-steps edges
+    however small, whether ``scipy.sparse.csgraph`` is imported or not."""
+    edges = 10**12 if whole else 0
+    monkeypatch.setattr(fewest_steps, "SUBGRAPH_EDGES", edges)
+    monkeypatch.setattr(fewest_steps, "SUBGRAPH_EDGES_LOADED", edges)

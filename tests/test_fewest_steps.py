@@ -4,7 +4,8 @@ no path.
 
 ``hierplan.planners.robot_contact.fewest_steps`` proves the first; here it is checked on random
 graphs with tie-heavy costs and repeated edges, against networkx's Dijkstra and its
-``all_shortest_paths``, and on the robot contact graphs of the tumble and the shelf.
+``all_shortest_paths``, through ``RobotContactGraph``, and on the tumble's combined graph (the
+tumble's robot contact graphs are searched both ways in ``tests/test_robot_contact.py``).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from rcg_paths import built_graph, tumble_path
+from rcg_paths import search_on
 
 from hierplan.planners.combined import build_combined_graph
 from hierplan.planners.object_pose import plan_object_poses
@@ -31,21 +32,12 @@ from hierplan.planners.robot_contact import (
     fewest_steps_path,
     finger_count,
     robot_contact_points,
-    step_cost,
-    verified_path,
 )
 from hierplan.planners.robot_contact import fewest_steps as fs_module
 from hierplan.planners.robot_contact.fewest_steps import min_step_edges, reachable
 from hierplan.planners.robot_contact.graph import RobotContactGraph
 from hierplan.planners.robot_contact.margins import DeferredSolution, solution_margins
 from hierplan.programs.force_feasibility import ForceFeasibilitySolver
-from hierplan.scenario import Margins
-
-
-def _whole_graph_searched(monkeypatch) -> None:
-    """No search runs on the fewest-steps edges, csgraph imported or not."""
-    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 10**12)
-    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES_LOADED", 10**12)
 
 
 def test_the_threshold_is_lower_once_csgraph_is_imported(monkeypatch):
@@ -184,40 +176,6 @@ def test_min_step_edges_on_a_known_graph():
     assert min_step_edges(6, src[:2], dst[:2], 1, 0) is None
 
 
-@pytest.mark.parametrize("count", [8, 12])
-def test_the_graph_searches_alike_on_its_fewest_steps_edges(tumble, count, monkeypatch):
-    """The robot contact graph searched on the fewest-steps edges (threshold 0) returns
-    networkx's path on its labelled graph, with the margins' ranking and a tie-heavy one, to
-    many nodes, and the stage's verified path, also after removing edges."""
-    ctx, C, pds, transfers = built_graph(
-        tumble, *tumble_path(tumble, 3), count, Margins(0.2, 0.2, 0.05, 1)
-    )
-    H = C.to_networkx()
-    monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 0)
-    start, goal = (0, (None, None)), (len(pds) - 1, (None, None))
-    costs = [
-        step_cost(ctx, pds, transfers),
-        lambda u, v, d: 0.5 * (d["kind"] == "transfer") * ((v[1][0] or 0) % 2),
-    ]
-    targets = [*list(H.nodes)[:: max(1, len(H) // 25)], goal]
-    for cost in costs:
-        for target in targets:
-            assert fewest_steps_path(C, start, target, finger_count, cost) == fewest_steps_path(
-                H, start, target, finger_count, cost
-            )
-    path = verified_path(ctx, C, start, goal, pds, transfers)
-    assert path == fewest_steps_path(H, start, goal, finger_count, costs[0])
-    u, v = next((u, v) for u, v in itertools.pairwise(path) if u[0] != v[0])
-    gone = [(u, v), ((u[0], v[1][::-1]), (v[0], v[1][::-1]))]
-    C.remove_edges_from(gone)
-    H.remove_edges_from(gone)
-    assert C.number_of_edges() == H.number_of_edges()
-    for target in targets:
-        assert fewest_steps_path(C, start, target, finger_count, costs[0]) == fewest_steps_path(
-            H, start, target, finger_count, costs[0]
-        )
-
-
 def test_deferred_solution_solves_once_when_read():
     calls = []
     answer = SimpleNamespace(feasible=True, status="feasible", k=0.5)
@@ -274,7 +232,7 @@ def test_deferred_ranking_solves_are_the_eager_ones(tumble, tumble_opg, monkeypa
     the solver's round-off), and reading them all solves no more programs than the eager
     build did."""
     kw = dict(surface_discretization=8, margins=tumble.planner.margin)
-    _whole_graph_searched(monkeypatch)
+    search_on(monkeypatch, whole=True)
     eager = build_combined_graph(tumble, tumble_opg, defer_ranking=False, **kw)
     lazy = build_combined_graph(tumble, tumble_opg, **kw)
     assert lazy.path and lazy.path == eager.path
@@ -302,7 +260,7 @@ def test_combined_graph_searched_on_its_fewest_steps_edges_finds_the_same_path(
     tumble, tumble_opg, monkeypatch
 ):
     kw = dict(surface_discretization=8, margins=tumble.planner.margin)
-    _whole_graph_searched(monkeypatch)
+    search_on(monkeypatch, whole=True)
     whole = build_combined_graph(tumble, tumble_opg, **kw)
     monkeypatch.setattr(fs_module, "SUBGRAPH_EDGES", 0)
     sub = build_combined_graph(tumble, tumble_opg, **kw)

@@ -22,7 +22,7 @@ import networkx as nx
 import numpy as np
 import pytest
 import shapely
-from rcg_paths import PN, built_graph, tumble_path
+from rcg_paths import PN, built_graph, search_on, tumble_path
 
 from hierplan.contact_detection import detect_contact_state, environment_contact_points
 from hierplan.contacts import state_from_list
@@ -382,13 +382,18 @@ def test_transit_edges_follow_the_paper_rule(tumble):
     )
 
 
+@pytest.mark.parametrize("whole", [True, False], ids=["whole-graph", "fewest-steps-edges"])
 @pytest.mark.parametrize("fingers, count", [(2, 12), (3, 6)])
-def test_compact_graph_is_the_networkx_graph_and_searched_alike(tumble, fingers, count):
+def test_compact_graph_is_the_networkx_graph_and_searched_alike(
+    tumble, fingers, count, whole, monkeypatch
+):
     """The RCG kept compactly (node numbers, edge arrays) is the networkx graph it converts to
-    (same nodes in the same order, same edges), and its own search returns the path networkx's
-    Dijkstra returns on that graph, for the finger count and for node costs that leave many
-    ties, to every node and to the goal; reachability agrees too (the paper's ranking: no
-    margins)."""
+    (same nodes in the same order, same edges), and its own search returns the path
+    networkx's Dijkstra returns on that graph, for the finger count and for node costs that
+    leave many ties, to every node and to the goal; reachability agrees too (the paper's
+    ranking: no margins). Both ways: the graph searched whole and on its fewest-steps
+    edges."""
+    search_on(monkeypatch, whole)
     sc = replace(tumble, robot=replace(tumble.robot, fingers=fingers))
     poses, motions = tumble_path(sc, 3)
     if fingers == 2:
@@ -425,12 +430,15 @@ def test_compact_graph_is_the_networkx_graph_and_searched_alike(tumble, fingers,
     assert C.farthest_pose(start) == len(poses) - 1
 
 
+@pytest.mark.parametrize("whole", [True, False], ids=["whole-graph", "fewest-steps-edges"])
 @pytest.mark.parametrize("fingers, count", [(2, 12), (3, 6)])
-def test_compact_graph_ranks_and_removes_as_networkx(tumble, fingers, count):
-    """With edge costs (the robustness ranking of the margins, and a tie-heavy one) the
-    compact RCG's search returns networkx's Dijkstra path on the labelled graph, to many nodes
-    and to the goal; the path the stage's search takes (``verified_path``) is that path; and
-    removing transfer edges from both graphs leaves them equal and searched alike."""
+def test_compact_graph_ranks_and_removes_as_networkx(tumble, fingers, count, whole, monkeypatch):
+    """With edge costs (the robustness ranking of the margins, and a tie-heavy one) the compact
+    RCG's search returns networkx's Dijkstra path on the labelled graph, to many nodes and
+    to the goal; the path the stage's search takes (``verified_path``) is that path; and
+    removing transfer edges from both graphs leaves them equal and searched alike. Both
+    ways: the graph searched whole and on its fewest-steps edges."""
+    search_on(monkeypatch, whole)
     sc = replace(tumble, robot=replace(tumble.robot, fingers=fingers))
     ctx, C, pds, transfers = built_graph(sc, *tumble_path(sc, 3), count, Margins(0.2, 0.2, 0.05, 1))
     H = C.to_networkx()

@@ -264,6 +264,14 @@ class RobotContactGraph:
             return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
         return np.frombuffer(self._src, dtype=np.int64), np.frombuffer(self._dst, dtype=np.int64)
 
+    def _live_edges(self) -> tuple[np.ndarray | None, np.ndarray, np.ndarray]:
+        """``(positions, src, dst)`` of the edges not removed (positions ``None``: all are)."""
+        src, dst = self._arrays()
+        if not self._removed_count:
+            return None, src, dst
+        live = np.flatnonzero(~self._dead_mask())
+        return live, src[live], dst[live]
+
     def _dead_mask(self) -> np.ndarray:
         """The removed edges by position, as long as the edge arrays."""
         m = len(self._src)
@@ -336,10 +344,7 @@ class RobotContactGraph:
         if s is None:
             raise nx.NetworkXError(f"The node {source} is not in the graph.")
         if self._digraph is None and fewest_steps.use_subgraph(self.number_of_edges()):
-            src, dst = self._arrays()
-            if self._removed_count:
-                live = ~self._dead_mask()
-                src, dst = src[live], dst[live]
+            _, src, dst = self._live_edges()
             return fewest_steps.reachable(self._n, src, dst, s)
         return nx.descendants(self.digraph(), s)
 
@@ -462,8 +467,7 @@ class RobotContactGraph:
         edges from ``s`` to ``t``, added in this graph's order with :meth:`digraph`'s
         attributes; ``None`` when ``t`` cannot be reached. Kept for :meth:`edge_data`."""
         src, dst = self._arrays()
-        live = np.flatnonzero(~self._dead_mask()) if self._removed_count else None
-        a, b = (src, dst) if live is None else (src[live], dst[live])
+        live, a, b = self._live_edges()
         on = fewest_steps.min_step_edges(self._n, a, b, s, t)
         if on is None:
             return None

@@ -125,6 +125,54 @@ def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float
     return float(np.hypot(*(p - (a + t * ab))))
 
 
+def swept_separation(V_W: np.ndarray, d_W: np.ndarray, Q_W: np.ndarray) -> np.ndarray:
+    """Lower bounds of the distance from a fixed convex polygon to convex polygons translated.
+
+    Polygon ``k`` (vertices ``V_W[k]``, in order) moves by ``t d_W[k]``, ``t`` in ``[0, 1]``;
+    it sweeps the Minkowski sum of itself and the segment ``[0, d]``, whose projection on a
+    unit axis ``u`` is ``[min V u + min(0, d u), max V u + max(0, d u)]``. The gap between
+    that interval and the projection of ``Q_W`` is at most the distance from every pose of the
+    motion to ``Q_W`` (projections shrink distances); the bound is the largest gap over the
+    normals of both polygons' edges and of ``d`` (the separating axes of the swept set). A
+    positive bound proves every pose of the motion that far from ``Q_W`` or farther; a bound
+    ``<= 0`` proves nothing.
+
+    Args:
+        V_W: ``(K, n, 2)`` the moving polygons' vertices at the start, in order.
+        d_W: ``(K, 2)`` their translations.
+        Q_W: ``(m, 2)`` the fixed polygon's vertices, in order.
+
+    Returns:
+        ``(K,)`` the bounds (m).
+
+    >>> sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    >>> swept_separation(sq[None], np.array([[1.0, 0.0]]), sq + [3.0, 0.0]).tolist()
+    [1.0]
+    >>> swept_separation(sq[None], np.array([[2.5, 0.0]]), sq + [3.0, 0.0]).tolist()
+    [-0.5]
+    """
+    V = np.asarray(V_W, dtype=float)
+    d = np.asarray(d_W, dtype=float)
+    Q = np.asarray(Q_W, dtype=float)
+    K = len(V)
+    eQ = np.roll(Q, -1, axis=0) - Q
+    eV = np.roll(V, -1, axis=1) - V
+    axes = np.concatenate(
+        [np.broadcast_to(eQ, (K, *eQ.shape)), eV, d[:, None, :]], axis=1
+    )  # (K, A, 2): edge and motion directions; their normals are the axes
+    u = np.stack([-axes[..., 1], axes[..., 0]], axis=2)
+    norm = np.hypot(u[..., 0], u[..., 1])
+    u = u / np.where(norm > 0.0, norm, 1.0)[..., None]
+    pV = np.einsum("kni,kai->kna", V, u)
+    pQ = np.einsum("mi,kai->kma", Q, u)
+    du = np.einsum("ki,kai->ka", d, u)
+    lo = pV.min(axis=1) + np.minimum(du, 0.0)
+    hi = pV.max(axis=1) + np.maximum(du, 0.0)
+    gap = np.maximum(pQ.min(axis=1) - hi, lo - pQ.max(axis=1))
+    gap[norm == 0.0] = -np.inf
+    return gap.max(axis=1)
+
+
 def segment_parameter(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     """The parameter ``t`` of the projection of ``p`` on the line ``a + t (b - a)``."""
     ab = b - a

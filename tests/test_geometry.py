@@ -23,6 +23,7 @@ from hierplan.geometry import (
     rotate_pose_about,
     rotation,
     signed_area,
+    swept_separation,
     transform_points,
     wrap_angle,
 )
@@ -263,3 +264,31 @@ def test_feature_incidence_on_a_box():
         f"e{i}" for i in range(4)
     ]
     assert poly.has_feature(Feature("e", 3)) and not poly.has_feature(Feature("v", 4))
+
+
+@settings(max_examples=300)
+@given(
+    convex_polygons(scale=0.2),
+    convex_polygons(scale=0.3),
+    poses(xy=0.8),
+    st.tuples(coords(-0.8, 0.8), coords(-0.8, 0.8)).map(np.array),
+)
+def test_swept_separation_bounds_the_swept_distance(moving, fixed, X, d):
+    """The bound never exceeds the distance from the fixed polygon to the set the moving one
+    sweeps (shapely: the hull of its two ends), and is positive exactly when they are apart (the
+    separating axes of two convex polygons are their edge normals)."""
+    V = moving.at(X)
+    swept = shapely.MultiPoint(np.vstack([V, V + d])).convex_hull
+    true = swept.distance(to_shapely(fixed.vertices))
+    got = float(swept_separation(V[None], d[None], fixed.vertices)[0])
+    assert got <= true + 1e-12
+    assume(abs(true) > 1e-9 and abs(got) > 1e-9)
+    assert (got > 0.0) == (true > 0.0)
+
+
+def test_swept_separation_of_a_batch_and_a_standing_polygon():
+    sq = BOX + [0.5, 0.0]
+    V = np.stack([BOX, BOX, BOX])
+    d = np.array([[0.1, 0.0], [0.0, 0.0], [0.0, 0.3]])
+    # 0.5 - 0.16 - 0.1 ahead; standing still 0.34; moving sideways past it, still 0.34 apart
+    assert np.allclose(swept_separation(V, d, sq), [0.24, 0.34, 0.34])

@@ -496,6 +496,54 @@ def test_motion_checker_known_answers(tumble: Scenario) -> None:
     assert not mc.check(Primitive("prehensile", A, B), tilt, tilt)
 
 
+@pytest.mark.parametrize("name", ["tumble", "shelf"])
+def test_free_translations_clear_of_everything_get_the_sampled_answers(
+    tumble: Scenario,
+    shelf: Scenario,
+    monkeypatch,
+    name: str,  # noqa: ANN001
+) -> None:
+    """Free-state translations that the swept bound proves clear are accepted without
+    sampling; every answer (states and swept collision) is the one the sampled checks give,
+    on random moves about the obstacles, many of them ending in contact or collision."""
+    sc = {"tumble": tumble, "shelf": shelf}[name]
+    rng = np.random.default_rng(7)
+    V = np.vstack([o.polygon.vertices for o in sc.obstacles])
+    lo, hi = V.min(axis=0) - 0.1, V.max(axis=0) + 0.1
+    fast = MotionChecker(sc, CollisionWorld.from_scenario(sc))
+    items = []
+    while len(items) < 300:
+        X = np.array([*rng.uniform(lo, hi), rng.uniform(-math.pi, math.pi)])
+        if fast.oracle.states([X])[0] or fast.world.penetration_depth(X) > 0.0:
+            continue  # a move in the free state starts free, clear of the obstacles
+        kind = ("translation", "prehensile")[len(items) % 2]
+        d = rng.normal(size=2) * rng.choice([0.01, 0.05, 0.2])
+        items.append((Primitive(kind, X, X + [d[0], d[1], 0.0]), FREE, FREE))
+    got = [
+        bool(a) and fast.sweep_free(p)
+        for a, (p, _, _) in zip(fast.states_ok(items), items, strict=True)
+    ]
+    cleared = int(fast._clear_of_everything(items).sum())
+    slow = MotionChecker(sc, CollisionWorld.from_scenario(sc))
+    monkeypatch.setattr(slow, "_clear_of_everything", lambda its: np.zeros(len(its), bool))
+    want = [
+        bool(a) and slow.sweep_free(p)
+        for a, (p, _, _) in zip(slow.states_ok(items), items, strict=True)
+    ]
+    assert got == want
+    assert cleared > 150 and len(items) - sum(want) > 30  # many settled, many touch or hit
+    # a corner moving off an obstacle's corner, 1.2 tolerances from it diagonally: every sample is
+    # free, but no edge normal separates them by a tolerance, so the bound does not settle it
+    tol = sc.planner.contact_tolerance
+    Q = sc.obstacles[0].polygon.vertices
+    q = Q[np.argmax(Q.sum(axis=1))]
+    P = sc.object.polygon.vertices
+    X = np.array([*(q - P[np.argmin(P.sum(axis=1))] + 1.2 * tol / math.sqrt(2.0)), 0.0])
+    corner = [(Primitive("prehensile", X, X + [2 * tol, 0.0, 0.0]), FREE, FREE)]
+    assert not fast._clear_of_everything(corner)[0]
+    assert fast.states_ok(corner)[0] and fast.sweep_free(corner[0][0])
+
+
 def test_family_pose_keeps_both_contacts(tumble: Scenario) -> None:
     lean = TUMBLE_PATH[2]
     thetas = np.linspace(-1.3, -0.35, 9)

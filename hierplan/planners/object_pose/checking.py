@@ -16,7 +16,7 @@ import numpy as np
 
 from hierplan.collision import PENETRATION_TOLERANCE, CollisionWorld
 from hierplan.contacts import ContactState
-from hierplan.geometry import rotate_vectors
+from hierplan.geometry import rotate_vectors, swept_separation
 from hierplan.planners.object_pose.pc_geometry import EPS
 from hierplan.planners.object_pose.primitives import Item, Primitive
 from hierplan.planners.object_pose.state_oracle import StateOracle
@@ -27,6 +27,10 @@ SAMPLE_SPACING_M = 5e-4
 
 COARSE_SPACING_M = 0.02
 """Vertex travel of the intervals that the state check tries to prove constant in one piece."""
+
+CLEAR_MARGIN_M = 1e-9
+"""A free translation is accepted without sampling only when its swept bound clears the contact
+tolerance by more than this (m): far above the round-off of the sampled poses' vertices."""
 
 COARSE_SWEEP_TOL = 1e-3
 """Bulge tolerance of the first, cheap swept check of a rotation (refined when it is not clear)."""
@@ -52,6 +56,7 @@ class MotionChecker:
         self.spacing = spacing
         self.poly = scenario.object.polygon
         self._subworlds: dict[frozenset[str], CollisionWorld] = {}
+        self._clear: dict[int, Primitive] = {}
         self.checked = 0
 
     def samples(self, prim: Primitive) -> np.ndarray:
@@ -77,7 +82,9 @@ class MotionChecker:
         want_a = np.array([oracle.state_id(a) for _, a, _ in items])
         want_b = np.array([oracle.state_id(b) for _, _, b in items])
         ends = oracle.codes(np.array([p.X1 for p, _, _ in items]))
-        cand = [int(k) for k in np.nonzero(ends == want_b)[0]]
+        clear = self._clear_of_everything(items)
+        ok[clear] = True
+        cand = [int(k) for k in np.nonzero((ends == want_b) & ~clear)[0]]
         if not cand:
             return ok
         verts = self.poly.vertices
@@ -149,6 +156,43 @@ class MotionChecker:
             ok[k] = full[0] == a and full[-1] == b and np.count_nonzero(full[1:] != full[:-1]) == 1
         return ok
 
+    def _clear_of_everything(self, items: Sequence[Item]) -> np.ndarray:
+        """Per item: whether it is a translation in the free state that stays farther than the
+        contact tolerance from every obstacle (:func:`~hierplan.geometry.swept_separation`).
+        Such an item is free at every sample and penetrates nothing, so :meth:`states_ok` and
+        :meth:`sweep_free` accept it without sampling (the answers they would give); the
+        primitives are remembered for :meth:`sweep_free` until the next call."""
+        self._clear = {}
+        out = np.zeros(len(items), dtype=bool)
+        moves = [
+            k
+            for k, (p, a, b) in enumerate(items)
+            if not a and not b and p.type != "rotation" and p.X0[2] == p.X1[2]
+        ]
+        if not moves or not self.scenario.obstacles:
+            out[moves] = True
+            self._clear = {id(items[k][0]): items[k][0] for k in moves}
+            return out
+        X0 = np.array([items[k][0].X0 for k in moves], dtype=float)
+        d = np.array([items[k][0].X1[:2] for k in moves], dtype=float) - X0[:, :2]
+        verts = self.poly.vertices
+        c, s = np.cos(X0[:, 2]), np.sin(X0[:, 2])
+        V = np.stack(
+            [
+                c[:, None] * verts[None, :, 0] - s[:, None] * verts[None, :, 1] + X0[:, 0, None],
+                s[:, None] * verts[None, :, 0] + c[:, None] * verts[None, :, 1] + X0[:, 1, None],
+            ],
+            axis=2,
+        )
+        gap = np.full(len(moves), np.inf)
+        for o in self.scenario.obstacles:
+            np.minimum(gap, swept_separation(V, d, o.polygon.vertices), out=gap)
+        far = gap > self.oracle.tol + CLEAR_MARGIN_M
+        keep = [k for k, f in zip(moves, far.tolist(), strict=True) if f]
+        out[keep] = True
+        self._clear = {id(items[k][0]): items[k][0] for k in keep}
+        return out
+
     def check(self, prim: Primitive, s_from: ContactState, s_to: ContactState) -> bool:
         """Whether ``prim`` keeps the claimed states and penetrates nothing."""
         return bool(self.states_ok([(prim, s_from, s_to)])[0]) and self.sweep_free(prim)
@@ -165,6 +209,8 @@ class MotionChecker:
     def sweep_free(self, prim: Primitive) -> bool:
         """Conservative swept check of one primitive (collision core)."""
         tol = PENETRATION_TOLERANCE
+        if self._clear.get(id(prim)) is prim:
+            return True  # swept clear of every obstacle (the last states_ok proved it)
         if prim.type == "translation":
             d = np.asarray(prim.X1[:2]) - np.asarray(prim.X0[:2])
             return self.world.translation_depth(prim.X0, d) <= tol

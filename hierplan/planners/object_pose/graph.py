@@ -194,8 +194,9 @@ class OPGBuilder:
             # _pose_distance to every node of the layer at once (the same float operations,
             # element by element); the first one within DUPLICATE_TOL is the duplicate.
             P = self._layer_poses[layer]
-            if len(P) != len(ids):
-                P = self._layer_poses[layer] = np.array([self.nodes[n].X for n in ids])
+            if len(P) != len(ids):  # the poses added since, appended
+                new = [self.nodes[n].X for n in ids[len(P) :]]
+                P = self._layer_poses[layer] = np.concatenate([P, new])
             d = np.hypot(X[0] - P[:, 0], X[1] - P[:, 1]) + self.radius * np.abs(
                 wrap_angle(X[2] - P[:, 2])
             )

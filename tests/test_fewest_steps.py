@@ -34,7 +34,12 @@ from hierplan.planners.robot_contact import (
     robot_contact_points,
 )
 from hierplan.planners.robot_contact import fewest_steps as fs_module
-from hierplan.planners.robot_contact.fewest_steps import min_step_edges, reachable
+from hierplan.planners.robot_contact.fewest_steps import (
+    min_step_edges,
+    min_step_edges_after_removal,
+    min_steps,
+    reachable,
+)
 from hierplan.planners.robot_contact.graph import RobotContactGraph
 from hierplan.planners.robot_contact.margins import DeferredSolution, solution_margins
 from hierplan.programs.force_feasibility import ForceFeasibilitySolver
@@ -98,6 +103,35 @@ def test_dijkstra_on_the_fewest_steps_edges_is_dijkstra_on_the_whole_graph(g, da
     sub = _digraph(n, src, dst, edge_cost, keep=on)
     sub_path = nx.dijkstra_path(sub, s, t, weight=weight)
     assert sub_path == nx.dijkstra_path(whole, s, t, weight=weight)
+
+
+@settings(max_examples=300, deadline=None)
+@given(graphs(), st.data())
+def test_fewest_steps_edges_after_removals_from_the_last_answer(g, data):
+    """From the last answer alone: the whole graph's answer when its fewest steps are
+    unchanged by the removals, else ``None`` (search the whole graph again); edges are removed
+    from the fewest-steps paths or anywhere, once or in rounds."""
+    n, src, dst, _, _ = g
+    src, dst = np.array(src, dtype=np.int64), np.array(dst, dtype=np.int64)
+    s, t = data.draw(st.integers(0, n - 1)), data.draw(st.integers(0, n - 1))
+    found = min_steps(n, src, dst, s, t)
+    if found is None or s == t:
+        return
+    at, steps = found
+    dead = np.zeros(len(src), dtype=bool)
+    for _ in range(3):
+        pool = at.tolist() if data.draw(st.booleans()) else list(range(len(src)))
+        for i in data.draw(st.lists(st.sampled_from(pool), min_size=1, max_size=3)):
+            dead |= (src == src[i]) & (dst == dst[i])  # every copy, as removals do
+        live = np.flatnonzero(~dead)
+        whole = min_steps(n, src[live], dst[live], s, t)
+        got = min_step_edges_after_removal(n, src, dst, s, t, at, dead)
+        if whole is not None and whole[1] == steps:
+            assert got is not None and got.tolist() == live[whole[0]].tolist()
+            at = got
+        else:
+            assert got is None
+            return
 
 
 @st.composite
@@ -164,6 +198,33 @@ def test_the_graph_searched_on_its_fewest_steps_edges_is_networkx_on_the_whole(g
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(fs_module, "SUBGRAPH_EDGES", 0)
         assert G.descendants(start) == nx.descendants(H, start)  # from the edge arrays
+
+
+@settings(max_examples=150, deadline=None)
+@given(arrangement_graphs(), st.data())
+def test_searching_again_after_removals_is_networkx_on_the_whole(g, data):
+    """As the verified search does it (a path found, an edge of it removed, the search run
+    again, ...): every search after removals only, which reuses the last search's fewest-steps
+    edges, returns networkx's Dijkstra path on the labelled graph with the same removals, until
+    no path is left (the fewest steps grow on the way, and the whole graph is searched again)."""
+    G, gone, table, poses = g
+    H = G.to_networkx()
+
+    def cost(u, v, d):
+        return table[(d.get("motion"), tuple(sorted(x for x in v[1] if x is not None)))]
+
+    start, goal = (0, (None, None)), (poses - 1, (None, None))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(fs_module, "SUBGRAPH_EDGES", 0)
+        for _ in range(8):
+            want = fewest_steps_path(H, start, goal, finger_count, cost)
+            assert fewest_steps_path(G, start, goal, finger_count, cost) == want
+            if want is None:
+                break
+            edges = list(itertools.pairwise(want))
+            drop = data.draw(st.lists(st.sampled_from(edges), min_size=1, max_size=2))
+            G.remove_edges_from(drop)
+            H.remove_edges_from(drop)
 
 
 def test_min_step_edges_on_a_known_graph():

@@ -98,11 +98,24 @@ def min_step_edges(n: int, src: np.ndarray, dst: np.ndarray, s: int, t: int) -> 
         s: the source.
         t: the target.
     """
+    found = min_steps(n, src, dst, s, t)
+    return None if found is None else found[0]
+
+
+def min_steps(
+    n: int, src: np.ndarray, dst: np.ndarray, s: int, t: int
+) -> tuple[np.ndarray, int] | None:
+    """:func:`min_step_edges` and the fewest steps ``S`` from ``s`` to ``t``: ``(positions,
+    S)``, ``None`` when ``t`` cannot be reached.
+
+    >>> min_steps(4, np.array([0, 1, 0, 2]), np.array([1, 3, 2, 3]), 0, 3)
+    (array([0, 1, 2, 3]), 2)
+    """
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import shortest_path
 
     if s == t:
-        return np.zeros(0, dtype=np.int64)
+        return np.zeros(0, dtype=np.int64), 0
     if not len(src):
         return None
     ones = np.ones(len(src))
@@ -113,7 +126,7 @@ def min_step_edges(n: int, src: np.ndarray, dst: np.ndarray, s: int, t: int) -> 
         return None
     bwd = csr_matrix((ones, (dst, src)), shape=(n, n))
     d_t = shortest_path(bwd, method="D", unweighted=True, indices=t)
-    return np.flatnonzero(d_s[src] + 1.0 + d_t[dst] == steps)
+    return np.flatnonzero(d_s[src] + 1.0 + d_t[dst] == steps), int(steps)
 
 
 def reachable(n: int, src: np.ndarray, dst: np.ndarray, s: int) -> set[int]:
@@ -132,3 +145,39 @@ def reachable(n: int, src: np.ndarray, dst: np.ndarray, s: int) -> set[int]:
     A = csr_matrix((np.ones(len(src)), (src, dst)), shape=(n, n))
     order = breadth_first_order(A, s, directed=True, return_predecessors=False)
     return set(order.tolist()) - {s}
+
+
+def min_step_edges_after_removal(
+    n: int,
+    src: np.ndarray,
+    dst: np.ndarray,
+    s: int,
+    t: int,
+    at: np.ndarray,
+    dead: np.ndarray,
+) -> np.ndarray | None:
+    """:func:`min_step_edges` of the edges not ``dead``, from an earlier answer: ``at`` the
+    positions it gave before the removals, of paths of ``S`` steps. ``None`` when no path of
+    ``S`` steps is left (the fewest steps grew: search the whole graph again).
+
+    A path of the graph after the removals is one of the graph before, so the paths of
+    ``S`` steps left are those along ``at`` that avoid the dead edges. Each edge of ``at``
+    goes from ``d_s = k`` to ``d_s = k + 1``, so every path from ``s`` to ``t`` along them
+    has ``S`` steps: :func:`min_steps` on those edges alone finds them all, and their
+    edges are the whole graph's answer; when none is left, the whole graph's fewest steps grew.
+
+    >>> src, dst = np.array([0, 1, 0, 2, 0, 4, 5]), np.array([1, 3, 2, 3, 4, 5, 3])
+    >>> at, steps = min_steps(6, src, dst, 0, 3)
+    >>> at.tolist(), steps
+    ([0, 1, 2, 3], 2)
+    >>> dead = np.zeros(7, dtype=bool)
+    >>> dead[1] = True
+    >>> min_step_edges_after_removal(6, src, dst, 0, 3, at, dead).tolist()
+    [2, 3]
+    >>> dead[3] = True  # no 2-step path is left (the 3-step one is not in ``at``)
+    >>> min_step_edges_after_removal(6, src, dst, 0, 3, at, dead) is None
+    True
+    """
+    kept = at[~dead[at]]
+    found = min_steps(n, src[kept], dst[kept], s, t)
+    return None if found is None else kept[found[0]]

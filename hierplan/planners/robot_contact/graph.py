@@ -97,6 +97,8 @@ class RobotContactGraph:
         self._ops: list[tuple] = []  # what to_networkx replays, in order
         self._digraph: nx.DiGraph | None = None
         self._subgraph: nx.DiGraph | None = None  # the last search's (min_step_edges)
+        # the last subgraph's (source, target, edge count, positions, graph)
+        self._last_min_steps: tuple | None = None
         self._dead = np.zeros(0, dtype=bool)  # removed edges, by position (grown as needed)
         self._removed_count = 0
         self._perms: dict[int, int] = {}
@@ -145,7 +147,7 @@ class RobotContactGraph:
         e1 = len(self._src)
         self.transit_edges += (e1 - e0) // 2
         self._ops.append(("pose", j, first, k, e0, e1))
-        self._digraph = self._subgraph = None
+        self._digraph = self._subgraph = self._last_min_steps = None
 
     def add_transfers(self, ctx: Context, tr: Transfer, a: PoseData, b: PoseData) -> None:
         """Adds the transfer edges of ``tr`` from pose ``a`` to pose ``b``: one per arrangement
@@ -173,7 +175,7 @@ class RobotContactGraph:
         e1 = len(self._src)
         self.transfer_edges += e1 - e0
         self._ops.append(("transfer", tr.index, e0, e1))
-        self._digraph = self._subgraph = None
+        self._digraph = self._subgraph = self._last_min_steps = None
 
     # ----------------------------------------------------------------------------- reading
 
@@ -467,6 +469,20 @@ class RobotContactGraph:
         edges from ``s`` to ``t``, added in this graph's order with :meth:`digraph`'s
         attributes; ``None`` when ``t`` cannot be reached. Kept for :meth:`edge_data`."""
         src, dst = self._arrays()
+        last = self._last_min_steps
+        if last is not None and last[:2] == (s, t) and len(src) == last[2]:
+            # only removals since the last search: the paths of its fewest steps left are
+            # along its edges (fewest_steps.min_step_edges_after_removal)
+            at, H = last[3:]
+            now = fewest_steps.min_step_edges_after_removal(
+                self._n, src, dst, s, t, at, self._dead_mask()
+            )
+            if now is not None:
+                gone = np.setdiff1d(at, now, assume_unique=True)
+                H.remove_edges_from(set(zip(src[gone].tolist(), dst[gone].tolist(), strict=True)))
+                self._last_min_steps = (s, t, len(src), now, H)
+                self._subgraph = H
+                return H
         live, a, b = self._live_edges()
         on = fewest_steps.min_step_edges(self._n, a, b, s, t)
         if on is None:
@@ -489,6 +505,7 @@ class RobotContactGraph:
             else:
                 H.add_edges_from(pairs, kind="transfer", motion=op[1])
         self._subgraph = H
+        self._last_min_steps = (s, t, len(src), at, H)
         return H
 
     def to_networkx(self) -> nx.DiGraph:

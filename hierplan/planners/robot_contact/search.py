@@ -449,11 +449,11 @@ def _step_cost_of(
 ) -> Callable[[int, FingerSet, dict[str, Any]], float]:
     """:func:`step_cost` of an edge into finger set ``fs`` at pose ``j`` with attributes ``d``:
     ``of(j, fs, d)``. Memoised per pose or motion and finger set, subsets included."""
-    memo: dict[tuple, float] = {}
+    by_pose: dict[int, dict[FingerSet, float]] = {}
+    by_motion: dict[int, dict[FingerSet, float]] = {}
 
-    def margins_of(src: PoseData | Transfer, tag: tuple, fs: FingerSet) -> float:
-        key = (*tag, fs)
-        c = memo.get(key)
+    def margins_of(src: PoseData | Transfer, memo: dict[FingerSet, float], fs: FingerSet) -> float:
+        c = memo.get(fs)
         if c is not None:
             return c
         sol = src.solutions.get(fs)
@@ -462,17 +462,25 @@ def _step_cost_of(
         if sol is not None and sol.feasible:
             c = margin_shortfall(solution_margins(ctx, sol))
         elif fs:
-            c = min(margins_of(src, tag, fs[:i] + fs[i + 1 :]) for i in range(len(fs)))
+            c = min([margins_of(src, memo, fs[:i] + fs[i + 1 :]) for i in range(len(fs))])
         else:
             c = 0.0
-        memo[key] = c
+        memo[fs] = c
         return c
 
     def of(j: int, fs: FingerSet, d: dict[str, Any]) -> float:
         if d.get("kind") == "transfer":
             motion = d["motion"]
-            return margins_of(transfers[motion], ("t", motion), fs)
-        return margins_of(pds[j], ("p", j), fs)
+            memo = by_motion.get(motion)
+            if memo is None:
+                memo = by_motion[motion] = {}
+            c = memo.get(fs)
+            return c if c is not None else margins_of(transfers[motion], memo, fs)
+        memo = by_pose.get(j)
+        if memo is None:
+            memo = by_pose[j] = {}
+        c = memo.get(fs)
+        return c if c is not None else margins_of(pds[j], memo, fs)
 
     return of
 

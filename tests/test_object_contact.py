@@ -322,6 +322,43 @@ def test_automatic_seeds_are_maximal_valid_states(tumble):
     assert search.candidates[1] == 128 and search.tested.get(3, 0) == 0
 
 
+@pytest.mark.parametrize("name", ["tumble", "shelf"])
+def test_batched_state_screen_gives_the_witnesses_of_one_check_per_pose(
+    scenarios, monkeypatch, name
+):
+    """The witnesses of the automatic seeds' states (every single-PC state and the pairs they
+    grow) are those found when every candidate is confirmed by ``realizes`` alone: the
+    batched contact states only skip calls that would fail."""
+    sc = scenarios[name]
+    import hierplan.planners.object_contact.validity as validity_module
+
+    calls = {"fast": 0, "slow": 0}
+    run = ["fast"]
+
+    def counted(*args, **kwargs):
+        calls[run[0]] += 1
+        return realizes(*args, **kwargs)
+
+    monkeypatch.setattr(validity_module, "realizes", counted)
+    fast = StateValidity(sc, ValidityChecker(sc), np.random.default_rng(3))
+    automatic_seeds(fast)
+    run[0] = "slow"
+    slow = StateValidity(sc, ValidityChecker(sc), np.random.default_rng(3))
+    # every candidate passes the screen: realizes alone decides
+    monkeypatch.setattr(slow._oracle, "codes", lambda X: np.full(len(X), -1))
+    monkeypatch.setattr(slow._oracle, "state_id", lambda state: -1)
+    automatic_seeds(slow)
+    assert list(fast.memo) == list(slow.memo)
+    for state, pieces in slow.memo.items():
+        assert list(fast.memo[state]) == list(pieces)
+        for piece, X in pieces.items():
+            np.testing.assert_array_equal(fast.memo[state][piece], X)
+    witnesses = sum(map(len, slow.memo.values()))
+    assert witnesses > 20
+    # screened, every call confirms a witness; unscreened, many fail first
+    assert calls["fast"] <= witnesses < calls["slow"]
+
+
 def test_an_invalid_user_seed_is_discarded_and_more_seeds_are_found(tumble):
     bad = S(pc("table", "e0", "e2"), pc("block", "e0", "e2"))  # two heights at once
     r = plan_object_contacts(dataclasses.replace(tumble, seeds=(bad,)))

@@ -45,6 +45,7 @@ from hierplan.planners.object_contact.candidates import (
 )
 from hierplan.planners.object_contact.intervals import free_intervals
 from hierplan.planners.object_contact.pieces import Piece, is_split, pieces_at
+from hierplan.planners.object_pose import StateOracle
 from hierplan.programs.geometric_validity import (
     ValidityChecker,
     fixed_orientation,
@@ -100,6 +101,7 @@ class StateValidity:
         self.free = free_intervals(scenario)
         self.memo: dict[ContactState, dict[Piece, Pose]] = {}
         self._programs0 = checker.programs_solved
+        self._oracle = StateOracle(scenario)
 
     @property
     def programs_solved(self) -> int:
@@ -165,7 +167,11 @@ class StateValidity:
 
         Penetrating poses are dropped (separating-axis test); the others are tried with
         :func:`realizes`, those clear of every obstacle without a PC first, at most ``cap`` per
-        piece. Returns the separations ``(K, obstacles)``.
+        piece. The contact states of those tried are detected first in one batch
+        (:class:`~hierplan.planners.object_pose.StateOracle`, equal to
+        :func:`~hierplan.contact_detection.detect_contact_state` pose by pose), and a pose in
+        another state is passed over without the call, as :func:`realizes` would reject it: the
+        same witnesses. Returns the separations ``(K, obstacles)``.
         """
         sc = self.scenario
         sep = separations(sc, X, clear=2.0 * sc.planner.contact_tolerance)
@@ -187,9 +193,18 @@ class StateValidity:
         for k, piece in zip(order, pieces_at(sc, self.free, state, X[order]), strict=True):
             if piece is not None and piece not in found:
                 buckets.setdefault(piece, []).append(int(k))
-        for piece in sorted(buckets, key=Piece.sort_key):
-            for k in buckets[piece][:cap]:
-                if realizes(sc, self.world, state, X[k]):
+        tried = {piece: ks[:cap] for piece, ks in buckets.items()}
+        # the contact state of every candidate, in one batch: realizes would reject those
+        # whose state is another (StateOracle equals detect_contact_state pose by pose)
+        flat = [k for ks in tried.values() for k in ks]
+        right: dict[int, bool] = {}
+        if flat:
+            oracle = self._oracle
+            codes = oracle.codes(X[flat])
+            right = dict(zip(flat, (codes == oracle.state_id(state)).tolist(), strict=True))
+        for piece in sorted(tried, key=Piece.sort_key):
+            for k in tried[piece]:
+                if right[k] and realizes(sc, self.world, state, X[k]):
                     found[piece] = X[k]
                     break
         return sep

@@ -244,6 +244,40 @@ def test_lazy_checking_gives_the_eager_graph_and_path(tumble, shelf, name: str, 
         ]
 
 
+@pytest.mark.parametrize("name", ["tumble", "shelf"])
+def test_lazy_search_heuristic_is_consistent_and_costs_what_dijkstra_does(
+    tumble,
+    shelf,
+    monkeypatch,
+    name: str,  # noqa: ANN001
+) -> None:
+    """The lazy first-path search runs A* with the pose metric to the goal: every edge, checked
+    or not (its lower bound), weighs at least the metric between its ends plus a primitive's
+    constant cost, so the heuristic is consistent; and the path costs what the Dijkstra
+    search's path costs, seed by seed."""
+    from hierplan.planners.object_pose import result as result_module
+    from hierplan.planners.object_pose.primitives import MOTION_COST_M
+
+    sc, path = (tumble, TUMBLE_PATH) if name == "tumble" else (shelf, SHELF_PATH)
+    r = sc.object.polygon.radius
+
+    def cost(res):  # noqa: ANN001, ANN202
+        gp = res.graph_path
+        return sum(res.graph.edges[u, v]["weight"] for u, v in zip(gp[:-1], gp[1:], strict=True))
+
+    for seed in (0, 1):
+        astar = plan_object_poses(sc, path, seed=seed, poses_per_state=3)
+        G = astar.graph
+        for u, v, d in G.edges(data=True):
+            A, B = G.nodes[u]["node"].pose, G.nodes[v]["node"].pose
+            metric = math.hypot(B[0] - A[0], B[1] - A[1]) + r * abs(wrap_angle(B[2] - A[2]))
+            assert d["weight"] >= metric + MOTION_COST_M - 1e-9
+        with monkeypatch.context() as m:
+            m.setattr(result_module.PathSource, "_to_target", lambda self: None)
+            dijkstra = plan_object_poses(sc, path, seed=seed, poses_per_state=3)
+        assert cost(astar) == pytest.approx(cost(dijkstra), abs=1e-12)
+
+
 @pytest.mark.parametrize("bad_in", [-1, 3])
 def test_lazy_and_eager_builds_fail_alike(tumble, monkeypatch, bad_in: int) -> None:  # noqa: ANN001
     """Motions made to fail (every in-state motion, or those of one layer, and the transition

@@ -10,14 +10,17 @@ Kavraki's Lazy PRM). An :class:`ObjectPoseResult` holds one pose path and gives 
 from __future__ import annotations
 
 import enum
+import math
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 import networkx as nx
+import numpy as np
 
 from hierplan.contacts import ContactState, state_to_list
+from hierplan.geometry import wrap_angle
 from hierplan.motion import Motion
 from hierplan.planners.object_pose.extraction import extract_path
 from hierplan.planners.object_pose.primitives import PoseNode, motion_to_dict, primitive_key
@@ -97,9 +100,11 @@ class PathSource:
         target: Any,
         check: Any = None,
         counts: OPGCounts | None = None,
+        radius: float | None = None,
     ) -> None:
         self._it: Iterator[list[Any]] | None = None
         self.graph, self.source, self.target = graph, source, target
+        self.radius = radius
         self.counts = counts  # the builder's, kept current by ``check``
         self.avoided: set[tuple[Any, Any]] = set()
         self.given: set[tuple[Any, ...]] = set()
@@ -133,11 +138,41 @@ class PathSource:
         else:
             self.unchecked = sum(1 for _, _, lz in self.graph.edges(data="lazy") if lz is not None)
 
+    def _to_target(self) -> Any:
+        """A* heuristic (``radius`` given): the pose metric from a node to the target,
+        ``|p - p_goal| + radius |wrap(theta - theta_goal)|``. Every edge costs at least the
+        metric between its ends (each primitive its centre's path, at least the chord, plus
+        ``radius |dtheta|`` and :data:`~hierplan.planners.object_pose.primitives.MOTION_COST_M`,
+        far more than the node merge tolerance), and the metric obeys the triangle
+        inequality, so the heuristic never overestimates and is consistent: A* returns a
+        shortest path, as Dijkstra does."""
+        if self.radius is None:
+            return None
+        nodes = self.graph.nodes
+        goal = np.asarray(nodes[self.target]["node"].pose, dtype=float)
+        gx, gy, gth, r = float(goal[0]), float(goal[1]), float(goal[2]), self.radius
+        memo: dict[Any, float] = {}
+
+        def h(v: Any, _: Any) -> float:
+            c = memo.get(v)
+            if c is None:
+                X = nodes[v]["node"].pose
+                c = memo[v] = math.hypot(X[0] - gx, X[1] - gy) + r * abs(
+                    float(wrap_angle(X[2] - gth))
+                )
+            return c
+
+        return h
+
     def _lazy_first(self) -> list[Any] | None:
         G = self.graph
+        h = self._to_target()
         while True:
             try:
-                path = nx.dijkstra_path(G, self.source, self.target, self._weight())
+                if h is None:
+                    path = nx.dijkstra_path(G, self.source, self.target, self._weight())
+                else:
+                    path = nx.astar_path(G, self.source, self.target, h, self._weight())
             except (nx.NetworkXNoPath, nx.NodeNotFound):
                 return None
             lazy = [(u, v) for u, v in zip(path[:-1], path[1:], strict=True) if "lazy" in G[u][v]]

@@ -168,7 +168,7 @@ def plan_object_poses(
         b.G.remove_edges_from([(u, v) for u, v, lz in b.G.edges(data="lazy") if lz is not None])
         b.counts.unchecked_edges = 0
     counts = b.counts
-    source = PathSource(b.G, b.start, b.goal, b.check_edges, counts)
+    source = PathSource(b.G, b.start, b.goal, b.check_edges, counts, radius=b.radius)
     nodes = None
     blocked = None
     if status is OPGStatus.FOUND:

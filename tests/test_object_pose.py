@@ -271,11 +271,20 @@ def test_lazy_search_heuristic_is_consistent_and_costs_what_dijkstra_does(
         for u, v, d in G.edges(data=True):
             A, B = G.nodes[u]["node"].pose, G.nodes[v]["node"].pose
             metric = math.hypot(B[0] - A[0], B[1] - A[1]) + r * abs(wrap_angle(B[2] - A[2]))
-            assert d["weight"] >= metric + MOTION_COST_M - 1e-9
+            assert d["weight"] >= metric + MOTION_COST_M - 1e-6  # merged ends: 1e-7 each
         with monkeypatch.context() as m:
             m.setattr(result_module.PathSource, "_to_target", lambda self: None)
             dijkstra = plan_object_poses(sc, path, seed=seed, poses_per_state=3)
         assert cost(astar) == pytest.approx(cost(dijkstra), abs=1e-12)
+    # the angle part is the wrapped difference: poses either side of +-pi are close
+    from types import SimpleNamespace
+
+    G = nx.DiGraph()
+    G.add_node("a", node=SimpleNamespace(pose=np.array([0.0, 0.0, math.pi - 0.01])))
+    G.add_node("b", node=SimpleNamespace(pose=np.array([0.3, 0.4, -math.pi + 0.01])))
+    h = result_module.PathSource(G, "a", "b", radius=0.1)._to_target()
+    assert h("a", "b") == pytest.approx(0.5 + 0.1 * 0.02, abs=1e-12)
+    assert h("b", "b") == 0.0
 
 
 @pytest.mark.parametrize("bad_in", [-1, 3])
@@ -504,6 +513,48 @@ def test_state_oracle_equals_detection(tumble: Scenario, shelf: Scenario) -> Non
         want = [detect_contact_state(sc, X) for X in poses]
         assert got == want
         assert sum(1 for s in want if s) > len(want) // 3  # most poses touch something
+
+
+@pytest.mark.parametrize("name", ["tumble", "shelf"])
+def test_state_oracle_equals_detection_within_round_off_of_a_touch(
+    tumble: Scenario, shelf: Scenario, name: str
+) -> None:
+    """Poses a few ulps from where a corner starts to touch an obstacle (found by bisection):
+    the batched detection decides some test differently from detect_pcs there, so it leaves
+    them to detect_pcs; it then agrees with detect_contact_state at each of them, and one
+    oracle that has seen them all still agrees at poses farther from the threshold that share
+    their touch patterns (a borderline pose never stands for its pattern in the cache)."""
+    sc = {"tumble": tumble, "shelf": shelf}[name]
+    tol = sc.planner.contact_tolerance
+    P = sc.object.polygon.vertices
+    rng = np.random.default_rng(1)
+    border, near = [], []
+    while len(border) < 120:
+        o = sc.obstacles[rng.integers(len(sc.obstacles))]
+        Q = o.polygon.vertices
+        q = Q[rng.integers(len(Q))]
+        u0 = (q - Q.mean(axis=0)) / np.linalg.norm(q - Q.mean(axis=0))
+        a = math.atan2(u0[1], u0[0]) + rng.uniform(-0.3, 0.3)
+        u = np.array([math.cos(a), math.sin(a), 0.0])
+        th = rng.uniform(-math.pi, math.pi)
+        W = P @ np.array([[math.cos(th), math.sin(th)], [-math.sin(th), math.cos(th)]])
+        base = np.array([*(q - W[np.argmin(W @ u[:2])]), th])
+        lo, hi = 0.5 * tol, 1.5 * tol
+        first = detect_contact_state(sc, base + lo * u)
+        if first == detect_contact_state(sc, base + hi * u):
+            continue
+        for _ in range(60):  # to within round-off of the switch
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if detect_contact_state(sc, base + mid * u) == first else (lo, mid)
+        X = base + lo * u
+        for k in range(-3, 4):
+            border.append(X + [k * np.spacing(X[0]), -k * np.spacing(X[1]), 0.0])
+        near += [base + (lo + f * tol) * u for f in (-0.2, -0.1, 0.1, 0.2)]
+    border, near = np.array(border), np.array(near)
+    oracle = StateOracle(sc)
+    assert oracle.states(border) == [detect_contact_state(sc, X) for X in border]
+    assert oracle.states(near) == [detect_contact_state(sc, X) for X in near]
+    assert oracle.states(border[::-1]) == [detect_contact_state(sc, X) for X in border[::-1]]
 
 
 def test_motion_checker_known_answers(tumble: Scenario) -> None:

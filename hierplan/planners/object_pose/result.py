@@ -142,10 +142,10 @@ class PathSource:
         """A* heuristic (``radius`` given): the pose metric from a node to the target,
         ``|p - p_goal| + radius |wrap(theta - theta_goal)|``. Every edge costs at least the
         metric between its ends (each primitive its centre's path, at least the chord, plus
-        ``radius |dtheta|`` and :data:`~hierplan.planners.object_pose.primitives.MOTION_COST_M`,
-        far more than the node merge tolerance), and the metric obeys the triangle
-        inequality, so the heuristic never overestimates and is consistent: A* returns a
-        shortest path, as Dijkstra does."""
+        ``radius |dtheta|``, plus :data:`~hierplan.planners.object_pose.primitives.MOTION_COST_M`
+        (1 cm), which covers the node merge tolerance by which a primitive's end may miss its
+        node), and the metric obeys the triangle inequality, so the heuristic never
+        overestimates and is consistent: A* returns a shortest path, as Dijkstra does."""
         if self.radius is None:
             return None
         nodes = self.graph.nodes

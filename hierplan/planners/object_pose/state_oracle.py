@@ -13,6 +13,11 @@ import numpy as np
 from hierplan.contacts import FREE, ContactState, PrincipalContact, detect_pcs
 from hierplan.scenario import Scenario
 
+BORDER = 1e-9
+"""Relative band about a threshold (of a squared distance, the bounding-box gap, the parallel
+test) inside which :class:`StateOracle` leaves a pose to :func:`detect_pcs` itself: far above
+the round-off by which the two computations of one quantity can differ."""
+
 
 class StateOracle:
     """Contact states of many poses at once, equal to :func:`detect_pcs` pose by pose.
@@ -23,6 +28,14 @@ class StateOracle:
     computed for all poses with numpy. Poses with the same touches have the same PCs, so
     :func:`detect_pcs` runs once per distinct pattern and obstacle; the answers are cached.
     States are returned as integer ids (:meth:`state_id`, :attr:`states_by_id`).
+
+    The touches are decided here with other floating-point operations than
+    :func:`detect_pcs`'s, so at a pose where a quantity lies within round-off of its threshold
+    (a distance, the bounding-box gap, the facing or the parallel test, within a relative
+    :data:`BORDER` of it) the two could decide differently. Such a pose is detected with
+    :func:`detect_pcs` itself and never stands for its pattern in the cache: every other pose
+    decides each test the same way in both, so the answers equal :func:`detect_pcs`'s at every
+    pose.
     """
 
     def __init__(self, scenario: Scenario) -> None:
@@ -73,33 +86,46 @@ class StateOracle:
             Q = o.polygon.vertices
             qlo, qhi = Q.min(axis=0), Q.max(axis=0)
             near = np.all((lo <= qhi + tol) & (qlo <= hi + tol), axis=1)
+            # a box gap within round-off of the tolerance: detect_pcs decides the pose
+            band = BORDER * tol
+            edge = np.any(
+                (np.abs(lo - qhi - tol) <= band) | (np.abs(qlo - hi - tol) <= band), axis=1
+            )
             if distances:
                 gap = np.max(np.maximum(lo - qhi, qlo - hi), axis=1)
                 D = np.repeat(gap[:, None], nm3 * o.polygon.n, axis=1)
                 cnt_all = np.zeros((K, self.poly.n * o.polygon.n), dtype=np.int8)
                 dist.append((D, cnt_all))
-            if not np.any(near):
+            if not np.any(near | edge):
                 continue
-            idx = np.nonzero(near)[0]
-            sig, d, cnt = self._signatures(V[idx], Q, distances)
-            if distances:
-                D[idx] = d
-                cnt_all[idx] = cnt
-            starts = np.concatenate([[0], np.nonzero(np.any(sig[1:] != sig[:-1], axis=1))[0] + 1])
-            ends = np.append(starts[1:], len(idx))
             code = np.zeros(K, dtype=np.int64)
-            for a, b in zip(starts, ends, strict=True):
-                key = (o.name, sig[a].tobytes())
-                got = self._cache.get(key)
-                if got is None:
-                    got = detect_pcs(self.poly, o.name, o.polygon, X[int(idx[a])], tol)
-                    self.detections += 1
-                    self._cache[key] = got
-                sid = self._set_ids.get(got)
-                if sid is None:
-                    sid = self._set_ids[got] = len(self._sets)
-                    self._sets.append(got)
-                code[idx[a:b]] = sid
+            idx = np.nonzero(near)[0]
+            if len(idx):
+                sig, d, cnt, border = self._signatures(V[idx], Q, distances)
+                if distances:
+                    D[idx] = d
+                    cnt_all[idx] = cnt
+                edge[idx[border]] = True
+                keep = ~edge[idx]
+                idx, sig = idx[keep], sig[keep]
+                starts = np.concatenate(
+                    [[0], np.nonzero(np.any(sig[1:] != sig[:-1], axis=1))[0] + 1]
+                )
+                ends = np.append(starts[1:], len(idx))
+                for a, b in zip(starts, ends, strict=True):
+                    if a == b:
+                        continue
+                    key = (o.name, sig[a].tobytes())
+                    got = self._cache.get(key)
+                    if got is None:
+                        got = detect_pcs(self.poly, o.name, o.polygon, X[int(idx[a])], tol)
+                        self.detections += 1
+                        self._cache[key] = got
+                    code[idx[a:b]] = self._set_id(got)
+            for k in np.nonzero(edge)[0].tolist():  # near a threshold: detect_pcs decides
+                got = detect_pcs(self.poly, o.name, o.polygon, X[k], tol)
+                self.detections += 1
+                code[k] = self._set_id(got)
             per_obstacle.append(code)
         if not per_obstacle:
             return np.full(K, self.state_id(FREE), dtype=np.int64), dist
@@ -116,15 +142,23 @@ class StateOracle:
             out[a:b] = sid
         return out, dist
 
+    def _set_id(self, pcs: frozenset[PrincipalContact]) -> int:
+        sid = self._set_ids.get(pcs)
+        if sid is None:
+            sid = self._set_ids[pcs] = len(self._sets)
+            self._sets.append(pcs)
+        return sid
+
     def states(self, X: np.ndarray) -> list[ContactState]:
         """The contact state at each pose of ``X`` (``(K, 3)``)."""
         return [self.states_by_id[int(k)] for k in self.codes(X)]
 
     def _signatures(
         self, V: np.ndarray, Q: np.ndarray, distances: bool = False
-    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-        """Packed touch patterns, one row per pose (``V``: ``(K, n, 2)`` world vertices), and
-        with ``distances`` the distances and touch counts of :meth:`codes_and_distances`."""
+    ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray]:
+        """Packed touch patterns, one row per pose (``V``: ``(K, n, 2)`` world vertices), with
+        ``distances`` the distances and touch counts of :meth:`codes_and_distances`, and per
+        pose whether a test lies within :data:`BORDER` of its threshold."""
         tol2 = self.tol * self.tol
         K = len(V)
         ab = np.roll(Q, -1, axis=0) - Q  # (m, 2)
@@ -152,12 +186,27 @@ class StateOracle:
         )
         dot = ex * ab[:, 0] + ey * ab[:, 1]
         cross = ex * ab[:, 1] - ey * ab[:, 0]
-        ee = (cnt >= 2) & (dot < 0.0) & (cross * cross <= 0.01 * ee2 * np.sum(ab * ab, axis=1))
+        par = 0.01 * ee2 * np.sum(ab * ab, axis=1)
+        ee = (cnt >= 2) & (dot < 0.0) & (cross * cross <= par)
+        band = BORDER * tol2
+        border = (
+            np.any(np.abs(dvv - tol2) <= band, axis=(1, 2))
+            | np.any(np.abs(dve - tol2) <= band, axis=(1, 2))
+            | np.any(np.abs(dev - tol2) <= band, axis=(1, 2))
+            | np.any(
+                (cnt >= 2)
+                & (
+                    (np.abs(cross * cross - par) <= BORDER * par)
+                    | (np.abs(dot) <= BORDER * np.sqrt(ee2 * np.sum(ab * ab, axis=1)))
+                ),
+                axis=(1, 2),
+            )
+        )
         bits = np.concatenate(
             [vv.reshape(K, -1), ve.reshape(K, -1), ev.reshape(K, -1), ee.reshape(K, -1)], axis=1
         )
         sig = np.packbits(bits, axis=1)
         if not distances:
-            return sig, None, None
+            return sig, None, None, border
         d = np.sqrt(np.concatenate([dvv.reshape(K, -1), dve.reshape(K, -1), dev.reshape(K, -1)], 1))
-        return sig, d, cnt.reshape(K, -1)
+        return sig, d, cnt.reshape(K, -1), border

@@ -485,6 +485,9 @@ def test_malformed_input(tumble: Scenario) -> None:
         plan_object_poses(tumble, TUMBLE_PATH[1:])
     with pytest.raises(ValueError, match="poses_per_state"):
         plan_object_poses(tumble, TUMBLE_PATH, poses_per_state=0)
+    for bad in (-0.05, float("nan")):
+        with pytest.raises(ValueError, match="unstable_pose_cost"):
+            plan_object_poses(tumble, TUMBLE_PATH, unstable_pose_cost=bad)
     with pytest.raises(ValueError, match="no obstacle"):
         plan_object_poses(tumble, [S(pc("shelf", "e0", "e2"))])
 

@@ -116,7 +116,8 @@ def plan_object_poses(
         An :class:`ObjectPoseResult` (FOUND, NO_PATH or TIMEOUT).
 
     Raises:
-        ValueError: for a malformed contact path, or start/goal poses outside its end states.
+        ValueError: for a malformed contact path, start/goal poses outside its end states,
+            ``poses_per_state < 1`` or ``unstable_pose_cost < 0``.
     """
     t0 = time.perf_counter()
     path = list(contact_path)
@@ -125,6 +126,8 @@ def plan_object_poses(
     k = scenario.planner.poses_per_state if poses_per_state is None else int(poses_per_state)
     if k < 1:
         raise ValueError(f"poses_per_state must be >= 1, got {k}")
+    if not unstable_pose_cost >= 0.0:  # a cost: the lazy search's A* heuristic relies on it
+        raise ValueError(f"unstable_pose_cost must be >= 0, got {unstable_pose_cost}")
     limit = scenario.planner.time_limit_s if time_limit_s is None else float(time_limit_s)
     checker = checker or ValidityChecker(scenario)
     world = checker.world

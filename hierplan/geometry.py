@@ -59,6 +59,24 @@ def transform_points(X_WO: Pose, p_O: np.ndarray) -> np.ndarray:
     return np.stack([x, y], axis=-1)
 
 
+def transform_points_at_poses(X_WO: np.ndarray, p_O: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`transform_points` of the same points at many poses ``X_WO`` (``(K, 3)``): the
+    world ``x`` and ``y`` coordinates as two ``(K, n)`` arrays (contiguous, for reductions over
+    the points).
+
+    >>> X = np.array([[1.0, 0.0, math.pi / 2]])
+    >>> x, y = transform_points_at_poses(X, np.array([[1.0, 0.0]]))
+    >>> x.round(12).tolist(), y.round(12).tolist()
+    ([[1.0]], [[1.0]])
+    """
+    X = np.asarray(X_WO, dtype=float)
+    p = np.asarray(p_O, dtype=float)
+    c, s = np.cos(X[:, 2]), np.sin(X[:, 2])
+    x = c[:, None] * p[None, :, 0] - s[:, None] * p[None, :, 1] + X[:, 0, None]
+    y = s[:, None] * p[None, :, 0] + c[:, None] * p[None, :, 1] + X[:, 1, None]
+    return x, y
+
+
 def rotate_vectors(theta: float, v_O: np.ndarray) -> np.ndarray:
     """Rotates free vectors (no translation): ``v_W = R(theta) v_O``."""
     v_O = np.asarray(v_O, dtype=float)

@@ -16,7 +16,7 @@ import numpy as np
 
 from hierplan.collision import PENETRATION_TOLERANCE, CollisionWorld
 from hierplan.contacts import ContactState
-from hierplan.geometry import rotate_vectors, swept_separation
+from hierplan.geometry import rotate_vectors, swept_separation, transform_points_at_poses
 from hierplan.planners.object_pose.pc_geometry import EPS
 from hierplan.planners.object_pose.primitives import Item, Primitive
 from hierplan.planners.object_pose.state_oracle import StateOracle
@@ -175,15 +175,7 @@ class MotionChecker:
             return out
         X0 = np.array([items[k][0].X0 for k in moves], dtype=float)
         d = np.array([items[k][0].X1[:2] for k in moves], dtype=float) - X0[:, :2]
-        verts = self.poly.vertices
-        c, s = np.cos(X0[:, 2]), np.sin(X0[:, 2])
-        V = np.stack(
-            [
-                c[:, None] * verts[None, :, 0] - s[:, None] * verts[None, :, 1] + X0[:, 0, None],
-                s[:, None] * verts[None, :, 0] + c[:, None] * verts[None, :, 1] + X0[:, 1, None],
-            ],
-            axis=2,
-        )
+        V = np.stack(transform_points_at_poses(X0, self.poly.vertices), axis=2)
         gap = np.full(len(moves), np.inf)
         for o in self.scenario.obstacles:
             np.minimum(gap, swept_separation(V, d, o.polygon.vertices), out=gap)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from hierplan.contacts import FREE, ContactState, PrincipalContact, detect_pcs
+from hierplan.geometry import transform_points_at_poses
 from hierplan.scenario import Scenario
 
 BORDER = 1e-9
@@ -72,9 +73,7 @@ class StateOracle:
         K = len(X)
         verts = self.poly.vertices
         nm3 = 3 * self.poly.n
-        c, s = np.cos(X[:, 2]), np.sin(X[:, 2])
-        Vx = c[:, None] * verts[None, :, 0] - s[:, None] * verts[None, :, 1] + X[:, 0, None]
-        Vy = s[:, None] * verts[None, :, 0] + c[:, None] * verts[None, :, 1] + X[:, 1, None]
+        Vx, Vy = transform_points_at_poses(X, verts)
         V = np.stack([Vx, Vy], axis=2)  # (K, n, 2)
         # the bounding boxes, reduced over the contiguous (K, n) arrays (the same values)
         lo = np.stack([Vx.min(axis=1), Vy.min(axis=1)], axis=1)

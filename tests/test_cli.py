@@ -143,15 +143,15 @@ def test_commands_import_only_what_they_use():
 
 
 def test_a_plan_imports_nothing_it_does_not_use(tmp_path):
-    """``hierplan plan`` loads no figure, data-frame, cluster or other command's modules (the
-    whole process's time is the target of docs/benchmarks.md's speed targets)."""
+    """``hierplan plan`` loads no figure, data-frame, cluster, scipy or other command's modules
+    (the whole process's time is the target of docs/benchmarks.md's speed targets)."""
     push = REPO / "tests" / "scenarios" / "sweep" / "push.yaml"
     code = (
         "import sys\n"
         "import hierplan.cli\n"
         f"rc = hierplan.cli.main(['plan', {str(push)!r}, '--out', {str(tmp_path)!r}, '--quiet'])\n"
         "unused = ('matplotlib', 'pandas', 'pyarrow', 'dask', 'distributed', 'meshcat', "
-        "'scipy.optimize', 'hierplan.bench', 'hierplan.viz', 'hierplan.sweep', 'hierplan.family', "
+        "'scipy', 'hierplan.bench', 'hierplan.viz', 'hierplan.sweep', 'hierplan.family', "
         "'hierplan.validate_plan', 'hierplan.planners.combined', 'hierplan.execution.simulate')\n"
         "print(rc, [m for m in unused if m in sys.modules])\n"
     )

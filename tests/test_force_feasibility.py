@@ -841,6 +841,51 @@ def test_property_fast_path_answers_as_drake_clarabel(case, motion, direction):
         np.testing.assert_allclose(a.solver_f_C, a.f_C, atol=1e-5 * scale)
 
 
+@PROPERTY_SETTINGS
+@given(contact_sets(motion=True), st.booleans())
+def test_property_csc_matrices_solve_as_scipys(case, motion):
+    """The layouts hand Clarabel their own compressed-column matrices (no scipy import in the
+    planning process): each equals scipy's ``csc_matrix`` of the same arrays, entry for entry,
+    and Clarabel gives the same status and the same floats from either."""
+    import clarabel
+    import scipy.sparse as sp
+
+    from hierplan.programs.force_feasibility.layout import _SETTINGS, CscMatrix
+
+    contacts, mass, p_WCm, max_force = case
+    d = (1.0, 0.0, 0.3) if motion else None
+    keys = pattern_keys(contacts)
+    k_min = check_scalars(mass, G, max_force, motion, None)
+    bounded = max_force is not None and any(fg for fg, _ in keys)
+    L = Layout(Pattern(keys, motion, bounded), [c.name for c in contacts])
+    cs = tuple(contacts)
+    L.set_data(cs, mass * G, p_WCm[0], p_WCm[1], max_force, d, k_min)
+    if not L.nv:
+        return
+    P, q, A, flat, cones = L._clarabel_problem()
+    A.data[:] = L.M.take(flat)
+    assert isinstance(A, CscMatrix) and isinstance(P, CscMatrix)
+    ref = [sp.csc_matrix((m.data, m.indices, m.indptr), shape=m.shape) for m in (P, A)]
+    for ours, theirs in zip((P, A), ref, strict=True):
+        assert theirs.has_canonical_format  # sorted rows, no duplicates, as ours claims
+        assert np.array_equal(ours.toarray(), theirs.toarray()) and ours.nnz == theirs.nnz
+    a = clarabel.DefaultSolver(P, q, A, L.bc, cones, _SETTINGS).solve()
+    b = clarabel.DefaultSolver(ref[0], q, ref[1], L.bc, cones, _SETTINGS).solve()
+    assert str(a.status) == str(b.status)
+    assert np.array_equal(np.array(a.x), np.array(b.x))
+
+
+def test_csc_matrix_rejects_inconsistent_arrays():
+    from hierplan.programs.force_feasibility.layout import CscMatrix
+
+    M = CscMatrix(np.array([1.0, 2.0]), np.array([0, 1]), np.array([0, 1, 2]), (2, 2))
+    assert np.array_equal(M.toarray(), np.eye(2) * [1.0, 2.0]) and M.nnz == 2
+    with pytest.raises(ValueError, match="indptr"):
+        CscMatrix(np.array([1.0]), np.array([0]), np.array([0, 1, 2]), (2, 2))
+    with pytest.raises(ValueError, match="same length"):
+        CscMatrix(np.array([1.0, 2.0]), np.array([0]), np.array([0, 1, 2]), (2, 2))
+
+
 def test_solver_forces_need_no_second_solve(drake_solves):
     """A cached solution's :attr:`solver_f_C` is Clarabel's own answer, checked and within
     tolerance of the Drake solve, read without running that solve; :attr:`f_C` runs it, once."""

@@ -28,7 +28,6 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import clarabel
 import numpy as np
-import scipy.sparse as sp
 
 if TYPE_CHECKING:
     from pydrake.solvers import Binding, MathematicalProgram, MathematicalProgramResult
@@ -51,6 +50,48 @@ _SETTINGS.presolve_enable = False  # removes only rows with infinite bounds (the
 _ALMOST = ("Solved", "AlmostSolved")
 
 
+class CscMatrix:
+    """A sparse matrix in compressed sparse column form, as Clarabel's Python package reads it.
+
+    Clarabel takes any object with these attributes (scipy's ``csc_matrix`` is one); this
+    one spares the planning process scipy's import (a seventh of a second) for what is three
+    arrays. Row indices must be sorted within each column and free of duplicates
+    (``has_canonical_format``), which the layouts' column-major ``nonzero`` order gives.
+
+    Args:
+        data: The nonzero values, column by column.
+        indices: The row of each value.
+        indptr: Where each column starts in ``data`` (length columns + 1).
+        shape: (rows, columns).
+    """
+
+    has_canonical_format = True
+
+    def __init__(
+        self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: tuple[int, int]
+    ) -> None:
+        self.data = np.ascontiguousarray(data, dtype=np.float64)
+        self.indices = np.ascontiguousarray(indices, dtype=np.int64)
+        self.indptr = np.ascontiguousarray(indptr, dtype=np.int64)
+        self.shape = (int(shape[0]), int(shape[1]))
+        if self.indptr.shape != (self.shape[1] + 1,) or self.indptr[-1] != self.data.size:
+            raise ValueError("indptr must have columns + 1 entries ending at the count of values")
+        if self.indices.shape != self.data.shape:
+            raise ValueError("indices and data must have the same length")
+
+    @property
+    def nnz(self) -> int:
+        """The number of stored values."""
+        return int(self.data.size)
+
+    def toarray(self) -> np.ndarray:
+        """The dense matrix."""
+        out = np.zeros(self.shape)
+        cols = np.repeat(np.arange(self.shape[1]), np.diff(self.indptr))
+        out[self.indices, cols] = self.data
+        return out
+
+
 class Pattern(NamedTuple):
     """What fixes a program's structure: per contact (is finger, friction mode), and flags.
 
@@ -67,7 +108,7 @@ class Pattern(NamedTuple):
 UNSET = object()
 _NAN3 = (math.nan, math.nan, math.nan)
 _EMPTY = np.zeros(0)
-_LORENTZ_A = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+_LORENTZ_A = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], order="F")
 
 
 class Layout:
@@ -172,10 +213,10 @@ class Layout:
             cols, rows = np.nonzero(mask.T)  # column-major: CSC order
             ptr = np.zeros(nv + 1, dtype=np.int64)
             np.cumsum(np.bincount(cols, minlength=nv), out=ptr[1:])
-            A = sp.csc_matrix((M[rows, cols], rows, ptr), shape=M.shape)
+            A = CscMatrix(M[rows, cols], rows, ptr, M.shape)
             diag = np.arange(2 * n)
             pptr = np.concatenate([np.arange(2 * n + 1), np.full(nv - 2 * n, 2 * n)])
-            P = sp.csc_matrix((np.full(2 * n, 2.0), diag, pptr), shape=(nv, nv))
+            P = CscMatrix(np.full(2 * n, 2.0), diag, pptr, (nv, nv))
             self._clarabel = (P, np.zeros(nv), A, rows * nv + cols, cones)
         return self._clarabel
 
@@ -187,6 +228,8 @@ class Layout:
     def _build_program(self, names: Sequence[str]) -> None:
         from pydrake.solvers import MathematicalProgram
 
+        # Matrices go to Drake in column-major order: a row-major one misses the dense
+        # overload's no-convert pass, and pybind11's sparse caster then imports scipy.sparse.
         pattern, n = self.pattern, self.n
         prog = MathematicalProgram()
         # One vector, so that the decision-variable order is (f_n_0, f_t_0, f_n_1, ..., k).
@@ -197,10 +240,12 @@ class Layout:
         bindings: dict[str, list[Binding]] = {r: [] for r in _ROLES}
         cost = None
         if n:
-            cost = prog.AddQuadraticCost(2.0 * np.eye(2 * n), np.zeros(2 * n), fv, is_convex=True)
+            cost = prog.AddQuadraticCost(
+                np.asfortranarray(2.0 * np.eye(2 * n)), np.zeros(2 * n), fv, is_convex=True
+            )
             cost.evaluator().set_description("min f^T f")
         if self.nv:
-            b = prog.AddLinearEqualityConstraint(np.ones((3, self.nv)), np.zeros(3), xv)
+            b = prog.AddLinearEqualityConstraint(np.ones((3, self.nv), order="F"), np.zeros(3), xv)
             b.evaluator().set_description(
                 "equilibrium: net wrench + gravity = k d (fx, fy, torque)"
             )
@@ -211,14 +256,16 @@ class Layout:
             bindings["unilateral"].append(b)
         if self.nk:
             b = prog.AddLinearConstraint(
-                np.ones((2 * self.nk, 2 * n)), self.fric_lb, self.fric_ub, fv
+                np.ones((2 * self.nk, 2 * n), order="F"), self.fric_lb, self.fric_ub, fv
             )
             b.evaluator().set_description(
                 "friction: +-f_t - mu f_n <= 0 at " + ",".join(names[i] for i in self.stick_list)
             )
             bindings["friction"].append(b)
         if self.ns:
-            b = prog.AddLinearEqualityConstraint(np.ones((self.ns, 2 * n)), np.zeros(self.ns), fv)
+            b = prog.AddLinearEqualityConstraint(
+                np.ones((self.ns, 2 * n), order="F"), np.zeros(self.ns), fv
+            )
             b.evaluator().set_description(
                 "sliding: f_t + s mu f_n = 0 at " + ",".join(names[i] for i in self.slide_list)
             )

@@ -850,7 +850,7 @@ def test_property_csc_matrices_solve_as_scipys(case, motion):
     import clarabel
     import scipy.sparse as sp
 
-    from hierplan.programs.force_feasibility.layout import _SETTINGS, CscMatrix
+    from hierplan.programs.force_feasibility.layout import CLARABEL_SETTINGS, CscMatrix
 
     contacts, mass, p_WCm, max_force = case
     d = (1.0, 0.0, 0.3) if motion else None
@@ -862,17 +862,21 @@ def test_property_csc_matrices_solve_as_scipys(case, motion):
     L.set_data(cs, mass * G, p_WCm[0], p_WCm[1], max_force, d, k_min)
     if not L.nv:
         return
-    P, q, A, flat, cones = L._clarabel_problem()
-    A.data[:] = L.M.take(flat)
+    P, q, A, b, cones = L.clarabel_problem()
     assert isinstance(A, CscMatrix) and isinstance(P, CscMatrix)
     ref = [sp.csc_matrix((m.data, m.indices, m.indptr), shape=m.shape) for m in (P, A)]
     for ours, theirs in zip((P, A), ref, strict=True):
         assert theirs.has_canonical_format  # sorted rows, no duplicates, as ours claims
         assert np.array_equal(ours.toarray(), theirs.toarray()) and ours.nnz == theirs.nnz
-    a = clarabel.DefaultSolver(P, q, A, L.bc, cones, _SETTINGS).solve()
-    b = clarabel.DefaultSolver(ref[0], q, ref[1], L.bc, cones, _SETTINGS).solve()
-    assert str(a.status) == str(b.status)
-    assert np.array_equal(np.array(a.x), np.array(b.x))
+    ours = clarabel.DefaultSolver(P, q, A, b, cones, CLARABEL_SETTINGS).solve()
+    theirs = clarabel.DefaultSolver(ref[0], q, ref[1], b, cones, CLARABEL_SETTINGS).solve()
+    assert str(ours.status) == str(theirs.status)
+    assert np.array_equal(np.array(ours.x), np.array(theirs.x))
+    fast = L.solve_fast(cs)  # the layout's own solve: the same program, the same answer
+    assert fast.solver_status == str(ours.status)
+    if fast.feasible:
+        n = len(contacts)
+        assert np.array_equal(fast.solver_f_C.ravel(), np.array(ours.x)[: 2 * n])
 
 
 def test_csc_matrix_rejects_inconsistent_arrays():

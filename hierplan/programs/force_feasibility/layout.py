@@ -43,9 +43,12 @@ from hierplan.programs.force_feasibility.solution import (
 _ROLES = ("equilibrium", "friction", "unilateral", "sliding", "finger_bound", "k_min")
 _INFEASIBLE = ("PrimalInfeasible", "AlmostPrimalInfeasible")
 _DRAKE: list = []  # Drake's ClarabelSolver, made (and pydrake imported) on first use
-_SETTINGS = clarabel.DefaultSettings()
-_SETTINGS.verbose = False
-_SETTINGS.presolve_enable = False  # removes only rows with infinite bounds (there are none); off,
+CLARABEL_SETTINGS = clarabel.DefaultSettings()
+"""The settings of every layout's Clarabel solver (quiet, no presolve)."""
+CLARABEL_SETTINGS.verbose = False
+CLARABEL_SETTINGS.presolve_enable = (
+    False  # removes only rows with infinite bounds (there are none); off,
+)
 # Clarabel allows the data of a built solver to be replaced
 _ALMOST = ("Solved", "AlmostSolved")
 
@@ -219,6 +222,15 @@ class Layout:
             P = CscMatrix(np.full(2 * n, 2.0), diag, pptr, (nv, nv))
             self._clarabel = (P, np.zeros(nv), A, rows * nv + cols, cones)
         return self._clarabel
+
+    def clarabel_problem(self) -> tuple[CscMatrix, np.ndarray, CscMatrix, np.ndarray, list]:
+        """The data of the last :meth:`set_data` as Clarabel's problem ``(P, q, A, b, cones)``:
+        minimise ``x^T P x / 2 + q^T x`` subject to ``b - A x`` in ``cones`` (what
+        :meth:`solve_fast` gives Clarabel, with :data:`CLARABEL_SETTINGS`). ``P`` and ``A``
+        are this layout's own matrices, rewritten by the next solve; ``b`` is a copy."""
+        P, q, A, flat, cones = self._clarabel_problem()
+        A.data[:] = self.M.take(flat)
+        return P, q, A, self.bc.copy(), list(cones)
 
     def ensure_program(self) -> None:
         """Builds the Drake program (once; the fast path does not need it)."""
@@ -423,7 +435,9 @@ class Layout:
         t0 = time.perf_counter()
         if solver is None:
             A.data[:] = data
-            solver = self._persistent = clarabel.DefaultSolver(P, q, A, self.bc, cones, _SETTINGS)
+            solver = self._persistent = clarabel.DefaultSolver(
+                P, q, A, self.bc, cones, CLARABEL_SETTINGS
+            )
         elif self._b_dirty:
             solver.update(A=data, b=self.bc)
         else:

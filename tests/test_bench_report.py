@@ -161,11 +161,14 @@ def test_the_speed_targets_of_more_fingers_and_of_the_process_have_their_rows():
         == "push whole plan, 4 fingers, discretization 6; no plan within the cap of 0.0001 s"
     )
     assert four[1:] == [5.0, None, "-"]
-    (row,) = target_rows([process_row(PUSH, 1, lambda _: None)], FAKE)
+    raw = process_row(PUSH, 1, lambda _: None)
+    (row,) = target_rows([raw], FAKE)
     assert row[0].startswith(
         "`hierplan plan push.yaml --quiet` as a process, median of 1 (target: "
     )
     assert "1.25x its stages' total" in row[0] and row[2].endswith("s") and row[3] > 0
+    floor = float(raw[0].split("importing its libraries alone takes ")[1].split(" s)")[0])
+    assert 0.0 < floor < raw[2]  # the libraries' imports are part of the whole process
 
 
 def test_the_speed_targets_say_which_tables_were_not_run():

@@ -245,6 +245,11 @@ def fingers_rows(scenario, d3: int, d4: int, caps: tuple[float, float], step) ->
     ]
 
 
+PLAN_LIBRARIES = ("numpy", "yaml", "pymunk", "networkx", "clarabel", "pydrake.solvers")
+"""The libraries a plan cannot do without (scenario files, collision, graphs, the force and
+geometric programs): the floor of ``hierplan plan``'s time outside its stages."""
+
+
 def process_row(path, runs: int, step) -> list[Any]:  # noqa: ANN001
     """The speed target of the whole command (issue's item 3): ``hierplan plan PATH --out DIR
     --quiet`` run ``runs`` times as a new process of this Python, each timed from start to exit
@@ -252,7 +257,9 @@ def process_row(path, runs: int, step) -> list[Any]:  # noqa: ANN001
     medians of the runs. The process imports the same ``hierplan`` package as this one, with
     Python's bytecode cache as an installed package has it (in a temporary folder, written by
     one untimed run before the timed ones, whatever ``PYTHONDONTWRITEBYTECODE`` says here:
-    without it every run compiles the package's modules again)."""
+    without it every run compiles the package's modules again). The row also states the floor
+    measured in the same run: a process that only imports :data:`PLAN_LIBRARIES` (median of
+    ``runs``)."""
     import json
     import os
     import subprocess
@@ -283,10 +290,19 @@ def process_row(path, runs: int, step) -> list[Any]:  # noqa: ANN001
             if i:
                 walls.append(wall)
                 stages.append(float(data["stats"]["total_time_s"]))
+        floor = []
+        code = "import " + ", ".join(PLAN_LIBRARIES)
+        for i in range(runs + 1):
+            step(f"the libraries' imports alone, {'untimed first run' if i == 0 else i}")
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-c", code], env=env, check=True)
+            if i:
+                floor.append(time.perf_counter() - t0)
     stage = statistics.median(stages)
     return [
         f"`hierplan plan {Path(path).name} --quiet` as a process, median of {runs} (target: "
-        f"1.25x its stages' total, median {stage:.2f} s)",
+        f"1.25x its stages' total, median {stage:.2f} s; importing its libraries alone takes "
+        f"{statistics.median(floor):.2f} s)",
         1.25 * stage,
         statistics.median(walls),
         "-",

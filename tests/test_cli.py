@@ -143,8 +143,9 @@ def test_commands_import_only_what_they_use():
 
 
 def test_a_plan_imports_nothing_it_does_not_use(tmp_path):
-    """``hierplan plan`` loads no figure, data-frame, cluster, scipy or other command's modules
-    (the whole process's time is the target of docs/benchmarks.md's speed targets)."""
+    """``hierplan plan`` of a task without grasps loads no figure, data-frame, cluster, scipy
+    or other command's modules (the whole process's time is the target of
+    docs/benchmarks.md's speed targets)."""
     push = REPO / "tests" / "scenarios" / "sweep" / "push.yaml"
     code = (
         "import sys\n"

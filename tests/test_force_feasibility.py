@@ -845,8 +845,10 @@ def test_property_fast_path_answers_as_drake_clarabel(case, motion, direction):
 @given(contact_sets(motion=True), st.booleans())
 def test_property_csc_matrices_solve_as_scipys(case, motion):
     """The layouts hand Clarabel their own compressed-column matrices (no scipy import in the
-    planning process): each equals scipy's ``csc_matrix`` of the same arrays, entry for entry,
-    and Clarabel gives the same status and the same floats from either."""
+    planning process): ``A`` is the program's dense matrix ``M`` and ``P`` twice the identity
+    on the forces, each is a canonical matrix to scipy and equals its ``csc_matrix`` of the
+    same arrays, and Clarabel's answer from them is the layout's own fast solve, float for
+    float."""
     import clarabel
     import scipy.sparse as sp
 
@@ -860,10 +862,13 @@ def test_property_csc_matrices_solve_as_scipys(case, motion):
     L = Layout(Pattern(keys, motion, bounded), [c.name for c in contacts])
     cs = tuple(contacts)
     L.set_data(cs, mass * G, p_WCm[0], p_WCm[1], max_force, d, k_min)
-    if not L.nv:
-        return
     P, q, A, b, cones = L.clarabel_problem()
     assert isinstance(A, CscMatrix) and isinstance(P, CscMatrix)
+    assert np.array_equal(A.toarray(), L.M)  # every entry of the program, none lost or moved
+    nf = 2 * len(contacts)
+    want_P = np.zeros((L.nv, L.nv))
+    want_P[np.arange(nf), np.arange(nf)] = 2.0  # f^T f on the forces, nothing on k
+    assert np.array_equal(P.toarray(), want_P)
     ref = [sp.csc_matrix((m.data, m.indices, m.indptr), shape=m.shape) for m in (P, A)]
     for ours, theirs in zip((P, A), ref, strict=True):
         assert theirs.has_canonical_format  # sorted rows, no duplicates, as ours claims

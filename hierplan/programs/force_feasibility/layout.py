@@ -44,21 +44,21 @@ _ROLES = ("equilibrium", "friction", "unilateral", "sliding", "finger_bound", "k
 _INFEASIBLE = ("PrimalInfeasible", "AlmostPrimalInfeasible")
 _DRAKE: list = []  # Drake's ClarabelSolver, made (and pydrake imported) on first use
 CLARABEL_SETTINGS = clarabel.DefaultSettings()
-"""The settings of every layout's Clarabel solver (quiet, no presolve)."""
+"""The settings of every layout's Clarabel solver, shared (quiet, no presolve). Presolve
+removes only rows with infinite bounds, of which there are none; with it off, Clarabel allows
+the data of a built solver to be replaced."""
 CLARABEL_SETTINGS.verbose = False
-CLARABEL_SETTINGS.presolve_enable = (
-    False  # removes only rows with infinite bounds (there are none); off,
-)
-# Clarabel allows the data of a built solver to be replaced
+CLARABEL_SETTINGS.presolve_enable = False
 _ALMOST = ("Solved", "AlmostSolved")
 
 
 class CscMatrix:
     """A sparse matrix in compressed sparse column form, as Clarabel's Python package reads it.
 
-    Clarabel takes any object with these attributes (scipy's ``csc_matrix`` is one); this
-    one spares the planning process scipy's import (a seventh of a second) for what is three
-    arrays. Row indices must be sorted within each column and free of duplicates
+    Clarabel takes any object with these attributes (scipy's ``csc_matrix`` is one) and
+    copies the arrays when a solver is built; this one spares a plan that needs nothing else
+    of scipy (no grasp, no large robot-contact graph) its import, a seventh of a second.
+    Row indices must be sorted within each column and free of duplicates
     (``has_canonical_format``), which the layouts' column-major ``nonzero`` order gives.
 
     Args:
@@ -226,11 +226,12 @@ class Layout:
     def clarabel_problem(self) -> tuple[CscMatrix, np.ndarray, CscMatrix, np.ndarray, list]:
         """The data of the last :meth:`set_data` as Clarabel's problem ``(P, q, A, b, cones)``:
         minimise ``x^T P x / 2 + q^T x`` subject to ``b - A x`` in ``cones`` (what
-        :meth:`solve_fast` gives Clarabel, with :data:`CLARABEL_SETTINGS`). ``P`` and ``A``
-        are this layout's own matrices, rewritten by the next solve; ``b`` is a copy."""
+        :meth:`solve_fast` gives Clarabel, with :data:`CLARABEL_SETTINGS`). Copies: changing
+        them does not change this layout's programs."""
         P, q, A, flat, cones = self._clarabel_problem()
-        A.data[:] = self.M.take(flat)
-        return P, q, A, self.bc.copy(), list(cones)
+        A2 = CscMatrix(self.M.take(flat), A.indices.copy(), A.indptr.copy(), A.shape)
+        P2 = CscMatrix(P.data.copy(), P.indices.copy(), P.indptr.copy(), P.shape)
+        return P2, q.copy(), A2, self.bc.copy(), list(cones)
 
     def ensure_program(self) -> None:
         """Builds the Drake program (once; the fast path does not need it)."""
@@ -241,7 +242,8 @@ class Layout:
         from pydrake.solvers import MathematicalProgram
 
         # Matrices go to Drake in column-major order: a row-major one misses the dense
-        # overload's no-convert pass, and pybind11's sparse caster then imports scipy.sparse.
+        # overload's no-convert pass of AddLinear*Constraint, and pybind11's sparse caster
+        # then imports scipy.sparse (the other calls do not; their matrices follow suit).
         pattern, n = self.pattern, self.n
         prog = MathematicalProgram()
         # One vector, so that the decision-variable order is (f_n_0, f_t_0, f_n_1, ..., k).

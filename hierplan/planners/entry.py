@@ -71,10 +71,6 @@ def plan(
     scenario = with_parameters(
         scenario, seed, poses_per_state, surface_discretization, time_limit_s, margin
     )
-    if scenario.planner.prehensile:
-        # The graspability test (force closure by Qhull) needs scipy.spatial; imported before
-        # the planner's clock starts, so that stage times and the time limit count no import.
-        import scipy.spatial  # noqa: F401
     if planner == "combined":
         from hierplan.planners.combined import plan_combined
 

@@ -42,6 +42,8 @@ def is_force_closure(
     Force closure holds iff the cone wrenches positively span the planar wrench space, i.e. the
     origin lies strictly inside their convex hull (tested with Qhull: every facet's offset is
     below ``-FORCE_CLOSURE_TOL``). A degenerate (flat) hull has no interior: not force closure.
+    The first call of a process imports ``scipy.spatial`` (about 0.3 s where nothing has loaded
+    scipy yet), inside the stage that asks: a plan that never tests a grasp does not pay it.
 
     >>> # Two fingers squeezing a unit square from left and right at mid-height, mu = 0.5:
     >>> is_force_closure([[-0.5, 0.0], [0.5, 0.0]], [[1.0, 0.0], [-1.0, 0.0]], 0.5)

@@ -880,8 +880,7 @@ def test_property_csc_matrices_solve_as_scipys(case, motion):
     fast = L.solve_fast(cs)  # the layout's own solve: the same program, the same answer
     assert fast.solver_status == str(ours.status)
     if fast.feasible:
-        n = len(contacts)
-        assert np.array_equal(fast.solver_f_C.ravel(), np.array(ours.x)[: 2 * n])
+        assert np.array_equal(fast.solver_f_C.ravel(), np.array(ours.x)[:nf])
 
 
 def test_csc_matrix_rejects_inconsistent_arrays():

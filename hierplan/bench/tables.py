@@ -271,14 +271,15 @@ def process_row(path, runs: int, step) -> list[Any]:  # noqa: ANN001
     import hierplan
 
     root = str(Path(hierplan.__file__).resolve().parents[1])
-    walls, stages = [], []
+    walls, stages, floor = [], [], []
+    imports = [sys.executable, "-c", "import " + ", ".join(PLAN_LIBRARIES)]
     with tempfile.TemporaryDirectory() as cache:
         env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
         env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
         env["PYTHONPYCACHEPREFIX"] = cache
         for i in range(runs + 1):
             what = "untimed first run" if i == 0 else f"run {i} of {runs}"
-            step(f"{Path(path).stem}: 'hierplan plan' as a process, {what}")
+            step(f"{Path(path).stem}: 'hierplan plan' as a process and its imports alone, {what}")
             with tempfile.TemporaryDirectory() as out:
                 cmd = [sys.executable, "-m", "hierplan", "plan", str(path), "--out", out, "--quiet"]
                 t0 = time.perf_counter()
@@ -287,16 +288,11 @@ def process_row(path, runs: int, step) -> list[Any]:  # noqa: ANN001
                 if done.returncode != 0:
                     raise RuntimeError(f"{' '.join(cmd)}: exit {done.returncode}: {done.stderr}")
                 data = json.loads((Path(out) / "plan.json").read_text(encoding="utf-8"))
+            t0 = time.perf_counter()  # the floor, right after (runs alternate: same load)
+            subprocess.run(imports, env=env, capture_output=True, check=True)
             if i:
                 walls.append(wall)
                 stages.append(float(data["stats"]["total_time_s"]))
-        floor = []
-        code = "import " + ", ".join(PLAN_LIBRARIES)
-        for i in range(runs + 1):
-            step(f"the libraries' imports alone, {'untimed first run' if i == 0 else i}")
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-c", code], env=env, check=True)
-            if i:
                 floor.append(time.perf_counter() - t0)
     stage = statistics.median(stages)
     return [

@@ -70,8 +70,8 @@ graph (the same path either way). Measured on Table Ib's tumble path: at 5,730 e
 (discretization 12) both take the same time, at 15,606 (20) the fewest-steps edges halve the
 stage's time, at 63,008 (40) they take a third off; below the threshold a plan does not
 import ``scipy.sparse.csgraph`` (0.11 s once ``scipy.sparse`` is loaded, as it was when these
-figures were measured; about 0.25 s in a process that has not loaded scipy, which a plan of
-non-prehensile moves no longer does)."""
+figures were measured; about 0.25 s in a process that has not loaded scipy, as a plan that tests
+no grasp has not)."""
 
 SUBGRAPH_EDGES_LOADED = 1_000
 """The threshold once ``scipy.sparse.csgraph`` is imported (by an earlier search of this

@@ -78,6 +78,7 @@ from hierplan.planners.robot_contact.margins import (
     DeferredSolution,
     margin_shortfall,
     solution_margins,
+    unloaded_extension,
 )
 from hierplan.programs.force_feasibility import (
     K_MIN_FRACTION,
@@ -135,6 +136,12 @@ class Context:
     subsets' forces are all marginal, solved only to rank it, are a
     :class:`~hierplan.planners.robot_contact.margins.DeferredSolution`, solved when the search
     reads its margins (the combined baseline's search reads few of them).
+
+    ``reuse_unloaded`` (default off; the finger-set search turns it on): the forces of such a
+    set that only adds a finger its subset's forces would leave unloaded are the subset's,
+    without a solve (:func:`~hierplan.planners.robot_contact.margins.unloaded_extension`;
+    counted in ``unloaded``). Off, two-finger
+    plans keep the ranking their solves give, bit for bit.
     """
 
     def __init__(
@@ -174,7 +181,9 @@ class Context:
         self._transfer_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self._sample_memo: dict[tuple, dict[FingerSet, bool]] = {}
         self.reused = 0
+        self.unloaded = 0
         self.defer_ranking = False
+        self.reuse_unloaded = False
 
     def stable_memo(self, pd: PoseData) -> dict[FingerSet, bool]:
         """The stabilisability answers shared by every pose with the same :func:`force_key`."""
@@ -503,7 +512,9 @@ def transfer_feasible(ctx: Context, tr: Transfer, pd: PoseData, fs: FingerSet) -
             tr.solutions[fs] = tr.memo[("sol", fs)] = later  # type: ignore[index,assignment]
             return True
         if _marginal(ctx, tr, subs):
-            sol = transfer_solve(ctx, tr, pd, fs)
+            sol = unloaded_extension(ctx, tr, pd, fs, subs) if ctx.reuse_unloaded else None
+            if sol is None:
+                sol = transfer_solve(ctx, tr, pd, fs)
             if ctx.count(sol):
                 tr.solutions[fs] = tr.memo[("sol", fs)] = sol  # type: ignore[index]
         return True

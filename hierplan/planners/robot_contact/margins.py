@@ -3,7 +3,9 @@
 :func:`solution_margins` measures a feasible solution's friction and force margins against the
 nominal data (the programs themselves are solved with the narrowed data of
 :class:`~hierplan.scenario_types.Margins`); :func:`margin_shortfall` turns them into the
-search's robustness cost. :class:`DeferredSolution` stands for the forces of a finger set whose
+search's robustness cost. :func:`unloaded_extension` takes the forces of a finger set that only
+adds a finger its subset's forces leave unloaded from that subset, without a solve.
+:class:`DeferredSolution` stands for the forces of a finger set whose
 feasibility is already known (inferred from a feasible subset) and which are wanted only for
 that cost: its program is solved when they are first read, so a search that never weighs the
 edge never solves it.
@@ -16,6 +18,8 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+
+from hierplan.programs.force_feasibility import adds_no_force
 
 if TYPE_CHECKING:
     from hierplan.programs.force_feasibility import ForceSolution
@@ -156,3 +160,41 @@ def margin_shortfall(margins: tuple[float | None, float | None] | None) -> float
         return 1.0
     m = min(1.0 if x is None else x for x in margins)
     return min(1.0, max(0.0, 1.0 - m / ROBUST_ENOUGH))
+
+
+def unloaded_extension(
+    ctx: Any, tr: Any, pd: Any, fs: tuple[int, ...], subs: list[tuple[int, ...]]
+) -> ForceSolution | None:
+    """The forces of the transfer ``tr`` (a
+    :class:`~hierplan.planners.robot_contact.feasibility.Transfer` from the pose data ``pd``,
+    in the planner's context ``ctx``) of ``fs`` taken from a subset's without a solve, when the
+    finger it lacks would carry none
+    (:meth:`~hierplan.programs.force_feasibility.ForceFeasibilitySolver.extend`): the first
+    of ``subs`` (``fs`` less one point each) whose solved forces show it. ``None`` if none
+    does. The answer is the one a solve gives, within Clarabel's tolerances."""
+    c_W = pd.X[:2]
+    for i, sub in enumerate(subs):
+        known = tr.solutions.get(sub)
+        if known is None or not known.feasible or known.eq_dual is None:
+            continue
+        if not adds_no_force(known.eq_dual, pd.fingers[fs[i]], c_W):  # sub = fs less fs[i]
+            continue
+        fingers = [pd.fingers[i] for i in fs]
+        sol = (
+            ctx.solver.extend(known, fingers, ctx.mass, ctx.gravity, c_W, ctx.max_force)
+            if tr.prehensile
+            else ctx.solver.extend(
+                known,
+                (tr.env or []) + fingers,
+                ctx.mass,
+                ctx.gravity,
+                c_W,
+                ctx.max_force,
+                tr.motion.direction,
+                ctx.k_min,
+            )
+        )
+        if sol is not None:
+            ctx.unloaded += 1
+            return sol
+    return None

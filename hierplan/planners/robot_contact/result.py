@@ -174,6 +174,8 @@ class RobotContactCounts:
         inferred: feasibility answers taken from a feasible subset without a solve.
         refuted: finger sets shown infeasible by a support-function bound without a solve.
         reused: answers taken from an earlier pose or motion with the same :func:`force_key`.
+        unloaded: ranking forces of a finger set taken from a subset's without a solve, the
+            finger added shown unloaded by the subset's duals (three fingers and more).
         numerical_failures: programs Clarabel could not answer (counted infeasible).
         clarabel_time_s: Clarabel's own solve time summed over those programs.
         solver_time_s: wall time spent in the force solver (building data, solving, decoding).
@@ -188,6 +190,7 @@ class RobotContactCounts:
     inferred: int = 0
     refuted: int = 0
     reused: int = 0
+    unloaded: int = 0
     numerical_failures: int = 0
     clarabel_time_s: float = 0.0
     solver_time_s: float = 0.0
@@ -207,6 +210,7 @@ class RobotContactCounts:
             "inferred": self.inferred,
             "refuted": self.refuted,
             "reused": self.reused,
+            "unloaded": self.unloaded,
             "numerical_failures": self.numerical_failures,
             "clarabel_time_s": self.clarabel_time_s,
             "solver_time_s": self.solver_time_s,

@@ -217,6 +217,7 @@ def plan_at_margins(
     ctx = Context(scenario, points, finger_radius, solver, Budget(time_limit_s), margins)
     n = scenario.robot.fingers
     by_sets = n >= SET_SEARCH_FINGERS
+    ctx.reuse_unloaded = by_sets  # two-finger plans keep their solves' ranking, bit for bit
     G: RobotContactGraph | FingerSetGraph = RobotContactGraph(n)
     pds: list[PoseData] = []
     transfers: list[Transfer] = []
@@ -235,6 +236,7 @@ def plan_at_margins(
             inferred=ctx.inferred,
             refuted=ctx.refuted,
             reused=ctx.reused,
+            unloaded=ctx.unloaded,
             numerical_failures=ctx.numerical_failures,
             clarabel_time_s=solver.clarabel_time_s - clar0,
             solver_time_s=solver.total_time_s - total0,

@@ -20,6 +20,8 @@ All vectors are in the world frame W, gravity along -y. The package's files, bot
 * :mod:`.solver`: :class:`ForceFeasibilitySolver`, the fast path for the many small QPs of
   the robot-contact stage: one cached program per contact pattern, updated in place, and light
   results whose forces are decoded only when read.
+* :mod:`.unloaded`: :func:`adds_no_force`, whether a finger added to a program would carry
+  no force, told from the smaller program's duals (its answer is then the smaller one's).
 * :mod:`.stability`: :func:`is_statically_stable`, the environment-only check.
 * :mod:`.checker`: :func:`check_forces`, an independent numpy checker of a force set (no
   Drake).
@@ -51,6 +53,7 @@ from hierplan.programs.force_feasibility.solution import (
 )
 from hierplan.programs.force_feasibility.solver import ForceFeasibilitySolver
 from hierplan.programs.force_feasibility.stability import is_statically_stable, static_stability
+from hierplan.programs.force_feasibility.unloaded import UNLOADED_TOL, adds_no_force
 
 __all__ = [
     "CONE_TOL",
@@ -58,6 +61,7 @@ __all__ = [
     "K_MIN_FRACTION",
     "NORMAL_UNIT_TOL",
     "STORED_POINT_TOL",
+    "UNLOADED_TOL",
     "ContactKind",
     "ForceContact",
     "ForceFeasibilitySolver",
@@ -65,6 +69,7 @@ __all__ = [
     "ForceProgram",
     "ForceSolution",
     "SolutionStatus",
+    "adds_no_force",
     "build_motion_program",
     "build_stabilization_program",
     "check_forces",

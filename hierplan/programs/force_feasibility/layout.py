@@ -453,8 +453,9 @@ class Layout:
             r = self.residuals(x)
             ok = r[0] <= EQUILIBRIUM_TOL and r[1] <= CONE_TOL and r[2] <= CONE_TOL
             kind: SolutionStatus = "feasible" if ok else "numerical_failure"
+            z = np.array(out.z[:3]) if ok else None  # the equilibrium rows' duals
             return ForceSolution(
-                ok, kind, contacts, x, self.motion, r, status, solve_time, exact=exact
+                ok, kind, contacts, x, self.motion, r, status, solve_time, exact=exact, eq_dual=z
             )
         kind = "infeasible" if status in _INFEASIBLE else "numerical_failure"
         return ForceSolution(False, kind, contacts, x, self.motion, _NAN3, status, solve_time)

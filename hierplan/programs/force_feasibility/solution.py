@@ -59,7 +59,10 @@ class ForceSolution:
             path Clarabel's own primal, which meets the residual checks above; NaN when not
             feasible); equal to :attr:`f_C` within the solver's tolerances.
         solver_status: Clarabel's own status (``Solved``, ``PrimalInfeasible``, ...).
-        solve_time_s: Clarabel's own solve time.
+        solve_time_s: Clarabel's own solve time (0 for an answer taken without a solve).
+        eq_dual: Clarabel's dual values ``z`` of the three equilibrium rows at the deciding
+            answer (fast path, feasible answers only; else ``None``): what
+            :func:`~hierplan.programs.force_feasibility.unloaded.adds_no_force` reads.
 
     The three residuals are computed only when the solver reports a solution; they are NaN
     otherwise (an infeasible or failed solve has no forces to check).
@@ -80,6 +83,7 @@ class ForceSolution:
         "_note",
         "_f_W",
         "_exact",
+        "eq_dual",
     )
 
     def __init__(
@@ -94,6 +98,7 @@ class ForceSolution:
         solve_time_s: float,
         note: str = "",
         exact: Callable[[], ForceSolution] | None = None,
+        eq_dual: np.ndarray | None = None,
     ) -> None:
         self.feasible = feasible
         self.status = status
@@ -106,6 +111,7 @@ class ForceSolution:
         self._note = note
         self._f_W = None
         self._exact = exact if feasible else None
+        self.eq_dual = eq_dual if feasible else None
 
     def _xv(self) -> np.ndarray:
         """The decision vector, from the exact solve when there is one to run."""
@@ -212,5 +218,5 @@ class ForceSolution:
         joined = f"{self._note}; {note}" if self._note else note
         return ForceSolution(
             self.feasible, self.status, self.contacts, self._x, self._motion, res,
-            self.solver_status, self.solve_time_s, joined, self._exact,
+            self.solver_status, self.solve_time_s, joined, self._exact, self.eq_dual,
         )  # fmt: skip

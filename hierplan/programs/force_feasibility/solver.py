@@ -24,6 +24,7 @@ from hierplan.programs.force_feasibility.program import (
     program_from_layout,
 )
 from hierplan.programs.force_feasibility.solution import ForceSolution
+from hierplan.programs.force_feasibility.unloaded import adds_no_force
 
 
 class ForceFeasibilitySolver:
@@ -103,8 +104,61 @@ class ForceFeasibilitySolver:
             self._cache[ck] = L
         return L
 
-    def _run(self, contacts, mass, gravity, p_WCm, max_force, direction, k_min) -> ForceSolution:
-        t0 = time.perf_counter()
+    def extend(
+        self,
+        sol: ForceSolution,
+        contacts: Sequence[ForceContact],
+        mass: float,
+        gravity: float,
+        p_WCm: np.ndarray,
+        max_force: float | None,
+        direction: np.ndarray | None = None,
+        k_min: float | None = None,
+    ) -> ForceSolution | None:
+        """The answer of the program of ``contacts`` taken from ``sol`` without a solve, or
+        ``None`` when it cannot be.
+
+        ``sol`` must be a feasible fast-path answer (:attr:`ForceSolution.eq_dual` known) of
+        the same program (same data, as :meth:`stabilize` or :meth:`move` took it) with some
+        of the fingers missing. It can be taken when every missing finger is sticking and
+        :func:`~hierplan.programs.force_feasibility.unloaded.adds_no_force` shows it would
+        carry no force. The answer is then ``sol``'s forces with zeros at those fingers, with
+        the same residuals, Clarabel status and duals, and no solve time. Its exact forces, when
+        read, are the Drake solve of the program of ``contacts``, as for a solved answer.
+        Nothing is counted as solved.
+        """
+        z = sol.eq_dual
+        if z is None or not sol.feasible:
+            return None
+        have = {c.name: i for i, c in enumerate(sol.contacts)}
+        if len(have) > len(contacts):
+            return None
+        c_W = np.asarray(p_WCm, dtype=float).reshape(-1)
+        x0 = sol._x0
+        n = len(contacts)
+        x = np.zeros(2 * n + int(direction is not None))
+        for i, c in enumerate(contacts):
+            j = have.pop(c.name, None)
+            if j is not None:
+                x[2 * i : 2 * i + 2] = x0[2 * j : 2 * j + 2]
+            elif not adds_no_force(z, c, c_W):
+                return None
+        if have:  # a contact of sol missing from contacts: not a larger program
+            return None
+        if direction is not None:
+            x[2 * n] = x0[-1]
+        L, cs, data = self._prepare(contacts, mass, gravity, p_WCm, max_force, direction, k_min)
+        res = (sol.equilibrium_residual, sol.friction_violation, sol.bound_violation)
+        return ForceSolution(
+            True, "feasible", cs, x, L.motion, res, sol.solver_status, 0.0,
+            exact=L.exact_solver(cs, data), eq_dual=z,
+        )  # fmt: skip
+
+    def _prepare(
+        self, contacts, mass, gravity, p_WCm, max_force, direction, k_min
+    ) -> tuple[Layout, tuple[ForceContact, ...], tuple]:
+        """The checked data of a program: its layout, contacts and :meth:`Layout.set_data`
+        arguments after the contacts."""
         keys = pattern_keys(contacts)
         motion = direction is not None
         memo = (mass, gravity, max_force, motion, k_min)
@@ -119,14 +173,18 @@ class ForceFeasibilitySolver:
         L = self._cache.get((keys, motion, max_force is not None))
         if L is None:
             L = self._layout(keys, motion, max_force is not None, contacts)
-        cs = tuple(contacts)
-        data = (mass * gravity, cx, cy, max_force, d, km)
+        return L, tuple(contacts), (mass * gravity, cx, cy, max_force, d, km)
+
+    def _run(self, contacts, mass, gravity, p_WCm, max_force, direction, k_min) -> ForceSolution:
+        t0 = time.perf_counter()
+        L, cs, data = self._prepare(contacts, mass, gravity, p_WCm, max_force, direction, k_min)
         L.set_data(cs, *data)
         sol = L.solve_fast(cs, L.exact_solver(cs, data))
         self.programs_solved += 1
         self.clarabel_time_s += sol.solve_time_s
         if self.diagnose and sol.status == "infeasible":
             L.sync_drake()
+            _, cx, cy, _, d, km = data
             h = program_from_layout(L, cs, mass, gravity, (cx, cy), max_force, d, km)
             sol = sol.with_note(diagnose_infeasibility(h))
         self.total_time_s += time.perf_counter() - t0

@@ -166,13 +166,17 @@ def test_property_extension_is_the_solvers_answer(case):
         big, ext.f_W, M, G, c, max_force, direction, k, None if k is None else 0.0,
         eq_tol=EQUILIBRIUM_TOL, cone_tol=CONE_TOL,
     ) == []  # fmt: skip
+
     # the solve leaves the unloaded finger a force at its tolerance, which the friction margin
-    # would read as a loaded contact (it counts any force above 1e-9 m g): compare with those
-    # forces at zero, as the extension has them
-    f = full.solver_f_C
-    f[np.hypot(f[:, 0], f[:, 1]) <= 1e-4 * scale] = 0.0
+    # would read as a loaded contact (it counts any force above 1e-9 m g), and so may the smaller
+    # solve's at its own idle fingers: compare with forces within the tolerance of zero at zero
+    def cleaned(f: np.ndarray) -> np.ndarray:
+        f[np.hypot(f[:, 0], f[:, 1]) <= 1e-4 * scale] = 0.0
+        return f
+
     ctx = _Nominal(max_force)
-    for a, b in zip(solution_margins(ctx, ext), solution_margins(ctx, full, f), strict=True):
+    mine = solution_margins(ctx, ext, cleaned(ext.solver_f_C))
+    for a, b in zip(mine, solution_margins(ctx, full, cleaned(full.solver_f_C)), strict=True):
         assert (a is None and b is None) or a == pytest.approx(b, abs=1e-4)
 
 

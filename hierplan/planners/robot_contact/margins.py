@@ -173,13 +173,13 @@ def unloaded_extension(
     of ``subs`` (``fs`` less one point each) whose solved forces show it. ``None`` if none
     does. The answer is the one a solve gives, within Clarabel's tolerances."""
     c_W = pd.X[:2]
+    fingers = [pd.fingers[p] for p in fs]
     for i, sub in enumerate(subs):
         known = tr.solutions.get(sub)
         if known is None or not known.feasible or known.eq_dual is None:
             continue
         if not adds_no_force(known.eq_dual, pd.fingers[fs[i]], c_W):  # sub = fs less fs[i]
             continue
-        fingers = [pd.fingers[i] for i in fs]
         sol = (
             ctx.solver.extend(known, fingers, ctx.mass, ctx.gravity, c_W, ctx.max_force)
             if tr.prehensile
